@@ -1,0 +1,10 @@
+# Paper profile: the paper's exact protocol (a GPU machine or a SLURM cluster).
+# Merged over config/config.yaml: only what differs from the default is listed.
+#   snakemake --cores 2 --configfile config/paper.yaml all
+
+data:
+  train_episodes: 2400           # 2400 x 300 = 720,000 transitions, 722,400 states
+  test_episodes: 480             # 144,000 transitions
+
+render:
+  size: 160

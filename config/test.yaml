@@ -1,0 +1,10 @@
+# Test profile: tiny, for the test suite (runs end to end in seconds).
+# Merged over config/config.yaml: only what differs from the default is listed.
+
+data:
+  train_episodes: 20
+  test_episodes: 10
+  steps: 120
+
+render:
+  size: 32

@@ -1,0 +1,90 @@
+"""The ``flowmo`` command: the verbs that the workflow's rules call (each also runs by hand).
+
+Config comes either as the JSON of the sections a verb needs (what the rules
+pass, so that a job reruns only when its own sections change) or as one or
+more YAML profiles merged in order, for example::
+
+    flowmo generate-dataset --split train --out results/data/train \\
+        --configfile config/config.yaml --configfile config/paper.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from flowmo.config import ConfigError, load, validate
+
+
+def _config(args, sections) -> dict:
+    if args.config_json and args.configfile:
+        raise ConfigError("give either --config-json or --configfile, not both")
+    if args.config_json:
+        try:
+            cfg = json.loads(args.config_json)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"--config-json is not valid JSON: {e}") from None
+        return validate(cfg, sections)
+    if args.configfile:
+        cfg = load(args.configfile)
+        return {s: cfg[s] for s in sections}
+    raise ConfigError("no config: give --config-json or --configfile (e.g. --configfile config/config.yaml)")
+
+
+def _add_config_args(p):
+    p.add_argument("--config-json", help="JSON of the config sections this verb needs (what the rules pass)")
+    p.add_argument("--configfile", action="append", default=[],
+                   help="YAML profile; repeat to merge in order (config/config.yaml first)")
+
+
+def cmd_generate_dataset(args) -> None:
+    from flowmo.data import generate_dataset
+
+    cfg = _config(args, ("seed", "sim", "data"))
+    generate_dataset(cfg, args.split, args.out, log=lambda m: print(m, flush=True))
+
+
+def cmd_inspect_dataset(args) -> None:
+    import numpy as np
+
+    from flowmo.data import load_dataset
+
+    ds = load_dataset(args.path)
+    m = ds.manifest
+    print(f"{ds.path}: verified, split {m['split']}, {m['n_episodes']} episodes x {m['steps']} steps, dt {m['dt']}")
+    for name, meta in m["columns"].items():
+        print(f"  {name:12s} {meta['dtype']:5s} {str(tuple(meta['shape'])):18s} {meta['description']}")
+    for key in ("boat", "mode", "flow_family"):
+        vocab = m["vocab"][key]
+        counts = np.bincount(ds[key], minlength=len(vocab))
+        print(f"  {key}: " + ", ".join(f"{v}={c}" for v, c in zip(vocab, counts)))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="flowmo", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="verb", required=True)
+
+    p = sub.add_parser("generate-dataset", help="simulate one split's episodes into a dataset directory")
+    p.add_argument("--split", required=True, choices=("train", "test"))
+    p.add_argument("--out", required=True, help="dataset directory to write (replaced atomically)")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_generate_dataset)
+
+    p = sub.add_parser("inspect-dataset", help="verify a dataset against its manifest and summarize it")
+    p.add_argument("path")
+    p.set_defaults(fn=cmd_inspect_dataset)
+
+    args = parser.parse_args(argv)
+    from flowmo.data import DatasetError
+
+    try:
+        args.fn(args)
+    except (ConfigError, DatasetError) as e:
+        print(f"flowmo {args.verb}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

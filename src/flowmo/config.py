@@ -1,0 +1,157 @@
+"""Configuration: loading, merging and validation against the workflow's schema.
+
+The schema (``workflow/schemas/config.schema.yaml``) documents every key and
+is the single source of truth for what a config may contain; the default
+profile (``config/config.yaml``) is complete, and the other profiles
+(``config/paper.yaml``, ``config/test.yaml``) list only what they change:
+profiles are merged key by key in the order given, as Snakemake merges
+``--configfile`` files over the Snakefile's ``configfile:``.
+
+The package is installed in editable mode from the repository, and finds the
+schema and the default profile beside ``src/``.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import json
+from pathlib import Path
+
+import yaml
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+DEFAULT_CONFIG_PATH = REPO_ROOT / "config" / "config.yaml"
+
+
+class ConfigError(ValueError):
+    """A config that does not match the schema or is inconsistent."""
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} does not exist") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"config file {path} is not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path} must hold a mapping at top level")
+    return data
+
+
+@functools.lru_cache(maxsize=1)
+def _schema() -> dict:
+    if not SCHEMA_PATH.exists():
+        raise ConfigError(f"config schema {SCHEMA_PATH} not found (is flowmo installed in editable mode?)")
+    return _read_yaml(SCHEMA_PATH)
+
+
+def schema() -> dict:
+    return copy.deepcopy(_schema())
+
+
+@functools.lru_cache(maxsize=1)
+def _default() -> dict:
+    cfg = _read_yaml(DEFAULT_CONFIG_PATH)
+    validate(cfg)
+    return cfg
+
+
+def default_config() -> dict:
+    """The validated default profile (a fresh copy)."""
+    return copy.deepcopy(_default())
+
+
+def merge(base: dict, override: dict) -> dict:
+    """Recursive key-by-key merge: mappings merge, everything else replaces."""
+    out = copy.deepcopy(base)
+    for k, v in override.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load(paths) -> dict:
+    """Merge the config files ``paths`` in order and validate the result."""
+    cfg: dict = {}
+    for p in paths:
+        cfg = merge(cfg, _read_yaml(Path(p)))
+    validate(cfg)
+    return cfg
+
+
+def _key(path) -> str:
+    return ".".join(str(p) for p in path) or "<top level>"
+
+
+def validate(cfg: dict, sections=None) -> dict:
+    """Check ``cfg`` against the schema (only the top-level ``sections`` if given).
+
+    Raises ConfigError naming the offending key.  Returns ``cfg``.
+    """
+    import jsonschema
+
+    full = _schema()
+    if sections is None:
+        sch = full
+    else:
+        missing = [s for s in sections if s not in full["properties"]]
+        if missing:
+            raise ConfigError(f"unknown config section(s) {missing}")
+        sch = {
+            "$defs": full.get("$defs", {}),
+            "type": "object",
+            "properties": {s: full["properties"][s] for s in sections},
+            "required": list(sections),
+            "additionalProperties": False,
+        }
+    validator = jsonschema.Draft202012Validator(sch)
+    errors = sorted(validator.iter_errors(cfg), key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        e = errors[0]
+        where = _key(e.absolute_path)
+        if e.validator == "additionalProperties":
+            extra = sorted(set(e.instance) - set(e.schema.get("properties", {})))
+            msg = f"unknown config key(s) {', '.join(_key([*e.absolute_path, k]) for k in extra)}"
+        elif e.validator == "required":
+            msg = f"missing config key {_key([*e.absolute_path, e.message.split(chr(39))[1]])}"
+        else:
+            msg = f"config key {where}: {e.message}"
+        raise ConfigError(msg + (f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""))
+    _check_semantics(cfg)
+    return cfg
+
+
+def _walk_ranges(node, path):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _walk_ranges(v, [*path, k])
+    elif isinstance(node, list) and len(node) == 2 and all(isinstance(x, (int, float)) for x in node):
+        yield path, node
+
+
+def _check_semantics(cfg: dict) -> None:
+    """What JSON schema cannot say: ranges are ordered, proportions have a positive sum."""
+    for path, (lo, hi) in _walk_ranges(cfg.get("sim", {}), ["sim"]):
+        if lo > hi:
+            raise ConfigError(f"config key {_key(path)}: range [{lo}, {hi}] has low > high")
+    for path in (("data", "boats"), ("data", "modes"), ("data", "flow_families")):
+        node = cfg
+        for p in path:
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, dict) and not sum(node.values()) > 0:
+            raise ConfigError(f"config key {_key(path)}: proportions must have a positive sum")
+
+
+def sections_json(cfg: dict, *sections: str) -> str:
+    """Canonical JSON of some top-level sections: what a rule passes to ``flowmo``.
+
+    Only these sections become the job's parameters, so changing another
+    section does not rerun the job.
+    """
+    return json.dumps({s: cfg[s] for s in sections}, sort_keys=True, separators=(",", ":"))

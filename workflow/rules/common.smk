@@ -1,0 +1,28 @@
+# Helpers shared by all rules.
+
+import shlex
+import sys
+
+from flowmo.config import sections_json, validate as flowmo_validate
+
+# What snakemake's validation (JSON schema) cannot check: ordered ranges, proportions.
+flowmo_validate(config)
+
+# Rules call the `flowmo` command of the Python that runs Snakemake, so the
+# workflow works from a virtualenv whether or not it is activated.
+FLOWMO = f"{shlex.quote(sys.executable)} -m flowmo"
+
+SPLITS = ["train", "test"]
+
+
+wildcard_constraints:
+    split="|".join(SPLITS),
+
+
+def config_json(*sections):
+    """Canonical JSON of the config sections a job depends on, passed as a param.
+
+    Snakemake reruns a job whose params changed, so a job reruns only when one
+    of its own sections changes.
+    """
+    return sections_json(config, *sections)

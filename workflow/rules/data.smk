@@ -1,0 +1,16 @@
+# Datasets: simulator state of every train and test episode (paper: Training and Evaluation).
+
+
+rule generate_dataset:
+    output:
+        directory("results/data/{split}"),
+    params:
+        cfg=config_json("seed", "sim", "data"),
+    log:
+        "results/logs/generate_dataset/{split}.log",
+    benchmark:
+        "results/benchmarks/generate_dataset/{split}.tsv"
+    threads: 1
+    shell:
+        "{FLOWMO} generate-dataset --split {wildcards.split} --out {output} "
+        "--config-json {params.cfg:q} > {log} 2>&1"

@@ -1,0 +1,187 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  FlowMo-WM artifact configuration. Every mapping is closed (an unknown key is
+  an error) and every key is required; profiles other than config/config.yaml
+  list only what they change and are merged over it.
+$defs:
+  range:
+    description: "[low, high] of a uniform draw (low <= high is checked by flowmo.config)"
+    type: array
+    items: {type: number}
+    minItems: 2
+    maxItems: 2
+  positive_range:
+    type: array
+    items: {type: number, exclusiveMinimum: 0}
+    minItems: 2
+    maxItems: 2
+  centre_range:
+    description: "range of a coordinate inside the [0, 10] workspace"
+    type: array
+    items: {type: number, minimum: 0, maximum: 10}
+    minItems: 2
+    maxItems: 2
+  weight:
+    type: number
+    minimum: 0
+  boat_ranges:
+    type: object
+    additionalProperties: false
+    required: [mass, inertia, X_u, X_uu, Y_v, Y_vv, N_r, N_rr, thrust, tau]
+    properties:
+      mass: {$ref: "#/$defs/positive_range", description: "mass [kg]"}
+      inertia: {$ref: "#/$defs/positive_range", description: "yaw moment of inertia [kg m^2]"}
+      X_u: {$ref: "#/$defs/positive_range", description: "linear surge drag"}
+      X_uu: {$ref: "#/$defs/positive_range", description: "quadratic surge drag"}
+      Y_v: {$ref: "#/$defs/positive_range", description: "linear sway drag"}
+      Y_vv: {$ref: "#/$defs/positive_range", description: "quadratic sway drag"}
+      N_r: {$ref: "#/$defs/positive_range", description: "linear yaw drag"}
+      N_rr: {$ref: "#/$defs/positive_range", description: "quadratic yaw drag"}
+      thrust: {$ref: "#/$defs/positive_range", description: "force of one thruster at command 1 [N]"}
+      tau: {$ref: "#/$defs/positive_range", description: "actuator time constant [s]"}
+
+type: object
+additionalProperties: false
+required: [seed, sim, data, render]
+properties:
+  seed:
+    description: master seed of every generator
+    type: integer
+    minimum: 0
+  sim:
+    type: object
+    additionalProperties: false
+    required: [dt, substeps, boats, flows]
+    properties:
+      dt: {type: number, exclusiveMinimum: 0, maximum: 1, description: "control step [s]"}
+      substeps: {type: integer, minimum: 1, maximum: 64, description: "RK4 steps per control step"}
+      boats:
+        type: object
+        additionalProperties: false
+        required: [twin, triangle]
+        properties:
+          twin: {$ref: "#/$defs/boat_ranges"}
+          triangle: {$ref: "#/$defs/boat_ranges"}
+      flows:
+        type: object
+        additionalProperties: false
+        required: [speed, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
+                   random_fourier]
+        properties:
+          speed: {$ref: "#/$defs/positive_range", description: "characteristic flow speed U [m/s]"}
+          vortex:
+            type: object
+            additionalProperties: false
+            required: [centre, core_radius]
+            properties:
+              centre: {$ref: "#/$defs/centre_range"}
+              core_radius: {$ref: "#/$defs/positive_range"}
+          double_gyre:
+            type: object
+            additionalProperties: false
+            required: [phase]
+            properties:
+              phase: {$ref: "#/$defs/range"}
+          source_sink:
+            type: object
+            additionalProperties: false
+            required: [centre, core_radius]
+            properties:
+              centre: {$ref: "#/$defs/centre_range"}
+              core_radius: {$ref: "#/$defs/positive_range"}
+          source_sink_pair:
+            type: object
+            additionalProperties: false
+            required: [midpoint, separation, core_radius]
+            properties:
+              midpoint: {$ref: "#/$defs/centre_range"}
+              separation: {$ref: "#/$defs/positive_range"}
+              core_radius: {$ref: "#/$defs/positive_range"}
+          gradient:
+            type: object
+            additionalProperties: false
+            required: [sharpness]
+            properties:
+              sharpness: {$ref: "#/$defs/positive_range"}
+          shear:
+            type: object
+            additionalProperties: false
+            required: [offset, width]
+            properties:
+              offset: {$ref: "#/$defs/range"}
+              width: {$ref: "#/$defs/positive_range"}
+          turbulent_patch:
+            type: object
+            additionalProperties: false
+            required: [eddies, centre, patch_radius, eddy_core]
+            properties:
+              eddies: {type: integer, minimum: 1, maximum: 64}
+              centre: {$ref: "#/$defs/centre_range"}
+              patch_radius: {$ref: "#/$defs/positive_range"}
+              eddy_core: {$ref: "#/$defs/positive_range"}
+          random_fourier:
+            type: object
+            additionalProperties: false
+            required: [modes, wavelength]
+            properties:
+              modes: {type: integer, minimum: 1, maximum: 64}
+              wavelength: {$ref: "#/$defs/positive_range"}
+  data:
+    type: object
+    additionalProperties: false
+    required: [train_episodes, test_episodes, steps, boats, flow_families, modes, initial]
+    properties:
+      train_episodes: {type: integer, minimum: 1, description: "training episodes"}
+      test_episodes: {type: integer, minimum: 1, description: "held-out test episodes"}
+      steps: {type: integer, minimum: 1, description: "simulator steps per episode"}
+      boats:
+        description: morphology proportions
+        type: object
+        additionalProperties: false
+        required: [twin, triangle]
+        properties:
+          twin: {$ref: "#/$defs/weight"}
+          triangle: {$ref: "#/$defs/weight"}
+      flow_families:
+        description: relative weights of the ten flow families
+        type: object
+        additionalProperties: false
+        required: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear,
+                   turbulent_patch, random_fourier]
+        properties:
+          none: {$ref: "#/$defs/weight"}
+          uniform: {$ref: "#/$defs/weight"}
+          vortex: {$ref: "#/$defs/weight"}
+          double_gyre: {$ref: "#/$defs/weight"}
+          source_sink: {$ref: "#/$defs/weight"}
+          source_sink_pair: {$ref: "#/$defs/weight"}
+          gradient: {$ref: "#/$defs/weight"}
+          shear: {$ref: "#/$defs/weight"}
+          turbulent_patch: {$ref: "#/$defs/weight"}
+          random_fourier: {$ref: "#/$defs/weight"}
+      modes:
+        description: trajectory-generation mode proportions
+        type: object
+        additionalProperties: false
+        required: [random_action, push_and_coast, passive_drift, goal_seeking, waypoint_following]
+        properties:
+          random_action: {$ref: "#/$defs/weight"}
+          push_and_coast: {$ref: "#/$defs/weight"}
+          passive_drift: {$ref: "#/$defs/weight"}
+          goal_seeking: {$ref: "#/$defs/weight"}
+          waypoint_following: {$ref: "#/$defs/weight"}
+      initial:
+        type: object
+        additionalProperties: false
+        required: [margin, surge, sway, yaw_rate]
+        properties:
+          margin: {type: number, minimum: 0, maximum: 4.9, description: "initial position in [margin, 10 - margin]^2"}
+          surge: {$ref: "#/$defs/range"}
+          sway: {$ref: "#/$defs/range"}
+          yaw_rate: {$ref: "#/$defs/range"}
+  render:
+    type: object
+    additionalProperties: false
+    required: [size]
+    properties:
+      size: {type: integer, minimum: 16, maximum: 512, description: "image side [px]"}
