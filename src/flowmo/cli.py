@@ -33,6 +33,8 @@ def _config(args, sections) -> dict:
 
 
 def _add_config_args(p):
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads (the rule's `threads`; default: torch's own choice)")
     p.add_argument("--config-json", help="JSON of the config sections this verb needs (what the rules pass)")
     p.add_argument("--configfile", action="append", default=[],
                    help="YAML profile; repeat to merge in order (config/config.yaml first)")
@@ -76,6 +78,10 @@ def main(argv=None) -> int:
     p.set_defaults(fn=cmd_inspect_dataset)
 
     args = parser.parse_args(argv)
+    if getattr(args, "threads", None):
+        import torch
+
+        torch.set_num_threads(args.threads)
     from flowmo.data import DatasetError
 
     try:

@@ -13,4 +13,4 @@ rule generate_dataset:
     threads: 1
     shell:
         "{FLOWMO} generate-dataset --split {wildcards.split} --out {output} "
-        "--config-json {params.cfg:q} > {log} 2>&1"
+        "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"

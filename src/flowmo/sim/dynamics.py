@@ -33,6 +33,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from flowmo.sim import fastmath
 from flowmo.sim.flows import FLOW_FAMILIES, Flow, FlowBatch
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES, PARAM_NAMES, VehicleParams
 
@@ -82,7 +83,7 @@ class Dynamics:
     def derivative(self, S: np.ndarray, F: np.ndarray) -> np.ndarray:
         """ds/dt (9, n) at state S (9, n) with commanded thruster forces F (3, n)."""
         psi, u, v, r = S[2], S[3], S[4], S[5]
-        c, s = np.cos(psi), np.sin(psi)
+        c, s = fastmath.cos(psi), fastmath.sin(psi)
         wx, wy = self.flow.evaluate(S[0], S[1])
         rel = S[3:6].copy()  # flow-relative (u_r, v_r, r)
         rel[0] -= wx * c + wy * s
@@ -112,7 +113,7 @@ class Dynamics:
         lo_x, hi_x, lo_y, hi_y = x < 0.0, x > WORKSPACE, y < 0.0, y > WORKSPACE
         if not (lo_x.any() or hi_x.any() or lo_y.any() or hi_y.any()):
             return S
-        c, s = np.cos(S[2]), np.sin(S[2])
+        c, s = fastmath.cos(S[2]), fastmath.sin(S[2])
         vx = S[3] * c - S[4] * s
         vy = S[3] * s + S[4] * c
         vx = np.where(lo_x, np.maximum(vx, 0.0), np.where(hi_x, np.minimum(vx, 0.0), vx))

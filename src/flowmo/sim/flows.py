@@ -26,6 +26,8 @@ from dataclasses import field as dc_field
 
 import numpy as np
 
+from flowmo.sim import fastmath
+
 FLOW_FAMILIES = (
     "none",
     "uniform",
@@ -174,8 +176,10 @@ class DoubleGyre(FlowFamily):
         q2 = -s * dx + c * dy + CENTRE
         a = 5.0 * p["speed"] / np.pi
         k1, k2 = np.pi / 5.0, np.pi / 10.0
-        u1 = -a * k2 * np.sin(k1 * (q1 - p["phase"])) * np.cos(k2 * q2)
-        u2 = a * k1 * np.cos(k1 * (q1 - p["phase"])) * np.sin(k2 * q2)
+        s1, c1 = fastmath.sin(k1 * (q1 - p["phase"])), fastmath.cos(k1 * (q1 - p["phase"]))
+        s2, c2 = fastmath.sin(k2 * q2), fastmath.cos(k2 * q2)
+        u1 = -a * k2 * s1 * c2
+        u2 = a * k1 * c1 * s2
         return c * u1 - s * u2, s * u1 + c * u2
 
 
@@ -336,7 +340,7 @@ class RandomFourier(FlowFamily):
         Mode amplitudes A_k |k_k| are Gaussian, scaled so that the peak speed over
         the workspace is U.  Divergence-free."""
         arg = x[..., None] * p["kx"] + y[..., None] * p["ky"] + p["phase"]
-        a = p["amp"] * np.cos(arg)
+        a = p["amp"] * fastmath.cos(arg)
         return (a * p["ky"]).sum(-1), (-a * p["kx"]).sum(-1)
 
 

@@ -1,0 +1,1 @@
+"""Paper-figure helpers (matplotlib); nothing here feeds a model."""
