@@ -92,6 +92,17 @@ def prepare(params: dict) -> dict:
     return out
 
 
+def _sample_pole(rng, cfg, family):
+    """Signed speed, centre and core radius of a one-pole family (vortex, source_sink)."""
+    c = cfg[family]
+    return {
+        "speed": rng.choice([-1.0, 1.0]) * rng.uniform(*cfg["speed"]),
+        "cx": rng.uniform(*c["centre"]),
+        "cy": rng.uniform(*c["centre"]),
+        "radius": rng.uniform(*c["core_radius"]),
+    }
+
+
 class FlowFamily:
     """One family: its instance sampler and its vectorized field (which takes ``prepare``d parameters)."""
 
@@ -136,13 +147,7 @@ class Vortex(FlowFamily):
     name = "vortex"
 
     def sample(self, rng, cfg):
-        c = cfg["vortex"]
-        return {
-            "speed": rng.choice([-1.0, 1.0]) * rng.uniform(*cfg["speed"]),
-            "cx": rng.uniform(*c["centre"]),
-            "cy": rng.uniform(*c["centre"]),
-            "radius": rng.uniform(*c["core_radius"]),
-        }
+        return _sample_pole(rng, cfg, "vortex")
 
     @staticmethod
     def field(p, x, y):
@@ -187,13 +192,7 @@ class SourceSink(FlowFamily):
     name = "source_sink"
 
     def sample(self, rng, cfg):
-        c = cfg["source_sink"]
-        return {
-            "speed": rng.choice([-1.0, 1.0]) * rng.uniform(*cfg["speed"]),
-            "cx": rng.uniform(*c["centre"]),
-            "cy": rng.uniform(*c["centre"]),
-            "radius": rng.uniform(*c["core_radius"]),
-        }
+        return _sample_pole(rng, cfg, "source_sink")
 
     @staticmethod
     def field(p, x, y):
