@@ -1,6 +1,6 @@
 # Helpers shared by all rules.
 
-import shlex
+import os
 import sys
 
 from flowmo.config import sections_json, validate as flowmo_validate
@@ -8,9 +8,10 @@ from flowmo.config import sections_json, validate as flowmo_validate
 # What snakemake's validation (JSON schema) cannot check: ordered ranges, proportions.
 flowmo_validate(config)
 
-# Rules call the `flowmo` command of the Python that runs Snakemake, so the
-# workflow works from a virtualenv whether or not it is activated.
-FLOWMO = f"{shlex.quote(sys.executable)} -m flowmo"
+# Rules call `flowmo`; the bin folder of the Python that runs Snakemake goes
+# first on PATH, so the workflow works from a virtualenv whether or not it is
+# activated.
+os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
 
 SPLITS = ["train", "test"]
 

@@ -12,5 +12,5 @@ rule generate_dataset:
         "results/benchmarks/generate_dataset/{split}.tsv"
     threads: 1
     shell:
-        "{FLOWMO} generate-dataset --split {wildcards.split} --out {output} "
+        "flowmo generate-dataset --split {wildcards.split} --out {output} "
         "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
