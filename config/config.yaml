@@ -90,3 +90,50 @@ data:
 
 render:
   size: 64                       # image side [px]; paper: 160
+
+windows:
+  horizon: 60                    # H, predicted steps; the history is fixed at 32 frames (flowmo.windows)
+
+models:                          # architectures (parameter counts match the paper's within 1 %)
+  encoder_channels: [32, 64, 64, 128]   # the shared CoordConv encoder's four stride-2 convolutions
+  head_hidden: 128               # hidden width of the shared pose head
+  flowmo:
+    embed: 128                   # frame embedding
+    z_dim: 112                   # object-motion state z_t
+    c_dim: 8                     # ambient context c_t
+    long_hidden: 64              # long-branch GRU width (read out linearly to c_t)
+    transition_hidden: 344       # F: MLP [z, a] -> 344 -> 344 -> z
+    drift_hidden: 264            # R: MLP [z, a, c] -> 264 -> 264 -> z
+  lewm:
+    embed: 256
+    latent: 128
+    predictor_hidden: 360        # predictor MLP [z, a] -> 360 x 3 -> z
+    predictor_layers: 3
+  rssm:
+    embed: 128
+    deter: 256                   # deterministic GRU state h
+    stoch: 32                    # stochastic latent s (diagonal Gaussian)
+    hidden: 268                  # prior and posterior MLP width
+    free_nats: 1.0               # KL clamped below at 1 nat per step (free bits)
+  tdmpc2:
+    embed: 128
+    latent: 128                  # SimNorm latent, 16 groups of 8
+    hidden: 268                  # fusion and dynamics MLP width
+    simnorm_group: 8
+
+train:
+  steps: 500                     # AdamW steps; paper: 20,000
+  batch: 32                      # windows per step; paper: 256
+  pool: 65536                    # fixed pool of training windows; paper: 393,216
+  lr: 3.0e-4
+  weight_decay: 0.01             # AdamW's default
+  grad_clip: 10.0                # max gradient norm (0: off)
+  loss:
+    position: 1.0                # lambda_p
+    heading: 2.0                 # lambda_theta
+    current: 1.0                 # current-pose reconstruction
+    delta: 0.5                   # motion deltas
+    kl: 1.0                      # rssm's KL weight
+  checkpoint_every: 100          # steps between resume checkpoints (a multiple of log_every)
+  log_every: 10                  # steps per metrics row
+  device: auto                   # auto (cuda if available), cpu or cuda

@@ -8,3 +8,10 @@ data:
 
 render:
   size: 160
+
+train:
+  steps: 20000
+  batch: 256
+  pool: 393216                   # drawn from the 501,600 valid windows
+  checkpoint_every: 1000
+  log_every: 50

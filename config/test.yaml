@@ -8,3 +8,13 @@ data:
 
 render:
   size: 32
+
+windows:
+  horizon: 20
+
+train:
+  steps: 6
+  batch: 4
+  pool: 256
+  checkpoint_every: 2
+  log_every: 2

@@ -8,6 +8,7 @@ import pytest
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
+from flowmo.models import MODELS
 
 SNAKEFILE = REPO_ROOT / "workflow" / "Snakefile"
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
@@ -46,15 +47,41 @@ def test_workflow_output_equals_the_command_run_by_hand(workdir, tmp_path):
     assert files(by_hand) == files(wf)
 
 
-def test_second_run_does_nothing_and_other_sections_do_not_rerun_data(workdir, tmp_path):
-    out = snakemake(workdir, "-n", "all", "--configfile", str(TEST_PROFILE)).stdout
-    assert "Nothing to be done" in out
-    other = tmp_path / "other.yaml"
-    other.write_text(TEST_PROFILE.read_text().replace("size: 32", "size: 48"))
-    assert "Nothing to be done" in snakemake(workdir, "-n", "all", "--configfile", str(other)).stdout
+def planned(workdir, profile):
+    """Rule names of the jobs a dry run would execute (from its job-stats table)."""
+    out = snakemake(workdir, "-n", "all", "--configfile", str(profile)).stdout
+    if "Nothing to be done" in out:
+        return set()
+    table = out.split("Job stats:")[1].split("\n\n")[0].splitlines()[3:]
+    return {line.split()[0] for line in table if line.strip() and not line.startswith("total")}
+
+
+def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(workdir, tmp_path):
+    assert planned(workdir, TEST_PROFILE) == set()
+    base = TEST_PROFILE.read_text()
+    render = tmp_path / "render.yaml"
+    render.write_text(base.replace("size: 32", "size: 48"))
+    assert planned(workdir, render) == {"all"} | {f"train_{m}" for m in MODELS}, "images change: models retrain"
+    arch = tmp_path / "arch.yaml"
+    arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
+    assert planned(workdir, arch) == {"all", "train_lewm", "count_params"}
     seed = tmp_path / "seed.yaml"
-    seed.write_text(TEST_PROFILE.read_text() + "\nseed: 7\n")
-    assert "generate_dataset" in snakemake(workdir, "-n", "all", "--configfile", str(seed)).stdout
+    seed.write_text(base + "\nseed: 7\n")
+    assert {"generate_dataset", "train_flowmo"} <= planned(workdir, seed)
+
+
+def test_models_and_parameter_table(workdir):
+    from flowmo.train import load_model
+
+    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    for m in MODELS:
+        model, meta = load_model(workdir / "results" / "models" / f"{m}.pt", expect_model=m, cfg=cfg)
+        assert meta["step"] == cfg["train"]["steps"]
+        metrics = (workdir / "results" / "models" / f"{m}.metrics.csv").read_text().splitlines()
+        assert metrics[0] == "step,loss,rollout,current,delta,kl,wall_s,samples_per_s"
+    rows = (workdir / "results" / "tables" / "params.csv").read_text().splitlines()
+    assert rows[0] == "model,label,params,paper_params,rel_diff_pct" and len(rows) == 5
+    assert all(abs(float(r.split(",")[-1])) < 1.0 for r in rows[1:])
 
 
 def test_bad_config_stops_the_workflow_before_any_job(tmp_path):

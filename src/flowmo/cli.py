@@ -17,7 +17,7 @@ import sys
 from flowmo.config import ConfigError, load, validate
 
 
-def _config(args, sections) -> dict:
+def _config(args, sections, partial=()) -> dict:
     if args.config_json and args.configfile:
         raise ConfigError("give either --config-json or --configfile, not both")
     if args.config_json:
@@ -25,7 +25,7 @@ def _config(args, sections) -> dict:
             cfg = json.loads(args.config_json)
         except json.JSONDecodeError as e:
             raise ConfigError(f"--config-json is not valid JSON: {e}") from None
-        return validate(cfg, sections)
+        return validate(cfg, sections, partial)
     if args.configfile:
         cfg = load(args.configfile)
         return {s: cfg[s] for s in sections}
@@ -45,6 +45,29 @@ def cmd_generate_dataset(args) -> None:
 
     cfg = _config(args, ("seed", "sim", "data"))
     generate_dataset(cfg, args.split, args.out, log=lambda m: print(m, flush=True))
+
+
+def cmd_train(args) -> None:
+    from flowmo.train import train
+
+    cfg = _config(args, ("seed", "render", "windows", "models", "train"), partial=("models",))
+    if args.model not in cfg["models"]:
+        raise ConfigError(f"missing config key models.{args.model}")
+    train(args.model, cfg, args.data, args.out, args.metrics, args.checkpoints, log=lambda m: print(m, flush=True))
+
+
+def cmd_params(args) -> None:
+    from flowmo.io import atomic_write_text
+    from flowmo.models import LABELS, MODELS, PAPER_PARAMS, build, n_params
+    from flowmo.train import model_section
+
+    cfg = _config(args, ("models",))
+    lines = ["model,label,params,paper_params,rel_diff_pct"]
+    for m in MODELS:
+        n = n_params(build(m, model_section(cfg, m)))
+        lines.append(f"{m},{LABELS[m]},{n},{PAPER_PARAMS[m]},{100 * (n / PAPER_PARAMS[m] - 1):.3f}")
+        print(lines[-1], flush=True)
+    atomic_write_text(args.out, "\n".join(lines) + "\n")
 
 
 def cmd_inspect_dataset(args) -> None:
@@ -73,6 +96,20 @@ def main(argv=None) -> int:
     _add_config_args(p)
     p.set_defaults(fn=cmd_generate_dataset)
 
+    p = sub.add_parser("train", help="train one world model on the training dataset")
+    p.add_argument("--model", required=True, choices=("flowmo", "lewm", "rssm", "tdmpc2"))
+    p.add_argument("--data", required=True, help="training dataset directory")
+    p.add_argument("--out", required=True, help="trained model file (.pt)")
+    p.add_argument("--metrics", required=True, help="metrics CSV")
+    p.add_argument("--checkpoints", required=True, help="folder of resume checkpoints")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_train)
+
+    p = sub.add_parser("params", help="parameter counts of the four models against the paper's")
+    p.add_argument("--out", required=True, help="CSV to write")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_params)
+
     p = sub.add_parser("inspect-dataset", help="verify a dataset against its manifest and summarize it")
     p.add_argument("path")
     p.set_defaults(fn=cmd_inspect_dataset)
@@ -83,10 +120,11 @@ def main(argv=None) -> int:
 
         torch.set_num_threads(args.threads)
     from flowmo.data import DatasetError
+    from flowmo.train import CheckpointError, TrainingError
 
     try:
         args.fn(args)
-    except (ConfigError, DatasetError) as e:
+    except (ConfigError, DatasetError, TrainingError, CheckpointError) as e:
         print(f"flowmo {args.verb}: error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -89,9 +89,11 @@ def _key(path) -> str:
     return ".".join(str(p) for p in path) or "<top level>"
 
 
-def validate(cfg: dict, sections=None) -> dict:
+def validate(cfg: dict, sections=None, partial=()) -> dict:
     """Check ``cfg`` against the schema (only the top-level ``sections`` if given).
 
+    Sections named in ``partial`` may omit some of their keys (a model's
+    training job gets only its own architecture); what is there is checked.
     Raises ConfigError naming the offending key.  Returns ``cfg``.
     """
     import jsonschema
@@ -103,10 +105,14 @@ def validate(cfg: dict, sections=None) -> dict:
         missing = [s for s in sections if s not in full["properties"]]
         if missing:
             raise ConfigError(f"unknown config section(s) {missing}")
+        props = {s: full["properties"][s] for s in sections}
+        for s in partial:
+            if isinstance(cfg.get(s), dict):
+                props[s] = dict(props[s], required=[k for k in props[s]["required"] if k in cfg[s]])
         sch = {
             "$defs": full.get("$defs", {}),
             "type": "object",
-            "properties": {s: full["properties"][s] for s in sections},
+            "properties": props,
             "required": list(sections),
             "additionalProperties": False,
         }
@@ -146,6 +152,11 @@ def _check_semantics(cfg: dict) -> None:
             node = node.get(p) if isinstance(node, dict) else None
         if isinstance(node, dict) and not sum(node.values()) > 0:
             raise ConfigError(f"config key {_key(path)}: proportions must have a positive sum")
+    tc = cfg.get("train")
+    if isinstance(tc, dict) and "checkpoint_every" in tc and "log_every" in tc:
+        if tc["checkpoint_every"] % tc["log_every"]:
+            raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "
+                              f"train.log_every ({tc['log_every']})")
 
 
 def sections_json(cfg: dict, *sections: str) -> str:

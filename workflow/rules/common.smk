@@ -4,6 +4,7 @@ import os
 import sys
 
 from flowmo.config import sections_json, validate as flowmo_validate
+from flowmo.models import MODELS
 
 # What snakemake's validation (JSON schema) cannot check: ordered ranges, proportions.
 flowmo_validate(config)
@@ -27,3 +28,13 @@ def config_json(*sections):
     of its own sections changes.
     """
     return sections_json(config, *sections)
+
+
+def train_config_json(model):
+    """The sections a model's training depends on, with only that model's architecture.
+
+    Changing another model's architecture does not rerun this model's training.
+    """
+    models = {k: v for k, v in config["models"].items() if k not in MODELS or k == model}
+    cfg = dict(config, models=models)
+    return sections_json(cfg, "seed", "render", "windows", "models", "train")

@@ -42,7 +42,7 @@ $defs:
 
 type: object
 additionalProperties: false
-required: [seed, sim, data, render]
+required: [seed, sim, data, render, windows, models, train]
 properties:
   seed:
     description: master seed of every generator
@@ -185,3 +185,83 @@ properties:
     required: [size]
     properties:
       size: {type: integer, minimum: 16, maximum: 512, description: "image side [px]"}
+  windows:
+    type: object
+    additionalProperties: false
+    required: [horizon]
+    properties:
+      horizon: {type: integer, minimum: 1, description: "predicted steps H (history fixed at 32)"}
+  models:
+    type: object
+    additionalProperties: false
+    required: [encoder_channels, head_hidden, flowmo, lewm, rssm, tdmpc2]
+    properties:
+      encoder_channels:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 4
+        maxItems: 4
+      head_hidden: {type: integer, minimum: 1}
+      flowmo:
+        type: object
+        additionalProperties: false
+        required: [embed, z_dim, c_dim, long_hidden, transition_hidden, drift_hidden]
+        properties:
+          embed: {type: integer, minimum: 1}
+          z_dim: {type: integer, minimum: 1}
+          c_dim: {type: integer, minimum: 1}
+          long_hidden: {type: integer, minimum: 1}
+          transition_hidden: {type: integer, minimum: 1}
+          drift_hidden: {type: integer, minimum: 1}
+      lewm:
+        type: object
+        additionalProperties: false
+        required: [embed, latent, predictor_hidden, predictor_layers]
+        properties:
+          embed: {type: integer, minimum: 1}
+          latent: {type: integer, minimum: 1}
+          predictor_hidden: {type: integer, minimum: 1}
+          predictor_layers: {type: integer, minimum: 1}
+      rssm:
+        type: object
+        additionalProperties: false
+        required: [embed, deter, stoch, hidden, free_nats]
+        properties:
+          embed: {type: integer, minimum: 1}
+          deter: {type: integer, minimum: 1}
+          stoch: {type: integer, minimum: 1}
+          hidden: {type: integer, minimum: 1}
+          free_nats: {type: number, minimum: 0}
+      tdmpc2:
+        type: object
+        additionalProperties: false
+        required: [embed, latent, hidden, simnorm_group]
+        properties:
+          embed: {type: integer, minimum: 1}
+          latent: {type: integer, minimum: 1}
+          hidden: {type: integer, minimum: 1}
+          simnorm_group: {type: integer, minimum: 1}
+  train:
+    type: object
+    additionalProperties: false
+    required: [steps, batch, pool, lr, weight_decay, grad_clip, loss, checkpoint_every, log_every, device]
+    properties:
+      steps: {type: integer, minimum: 1, description: "AdamW steps"}
+      batch: {type: integer, minimum: 1, description: "windows per step"}
+      pool: {type: integer, minimum: 1, description: "fixed pool of training windows"}
+      lr: {type: number, exclusiveMinimum: 0}
+      weight_decay: {type: number, minimum: 0}
+      grad_clip: {type: number, minimum: 0, description: "max gradient norm; 0 turns clipping off"}
+      loss:
+        type: object
+        additionalProperties: false
+        required: [position, heading, current, delta, kl]
+        properties:
+          position: {type: number, minimum: 0}
+          heading: {type: number, minimum: 0}
+          current: {type: number, minimum: 0}
+          delta: {type: number, minimum: 0}
+          kl: {type: number, minimum: 0}
+      checkpoint_every: {type: integer, minimum: 1}
+      log_every: {type: integer, minimum: 1}
+      device: {enum: [auto, cpu, cuda]}

@@ -1,0 +1,30 @@
+"""The four world models on one supervised pose-rollout interface (``flowmo.models.base``).
+
+``MODELS`` names them in the paper's order; ``build(name, cfg)`` makes one
+from the ``models.<name>`` config section.
+"""
+
+from __future__ import annotations
+
+from flowmo.models.base import CONTEXTS, WorldModel, n_params
+from flowmo.models.flowmo import FlowMoWM
+from flowmo.models.lewm import LeWM
+from flowmo.models.rssm import RSSM
+from flowmo.models.tdmpc2 import TDMPC2
+
+MODELS = ("flowmo", "lewm", "rssm", "tdmpc2")
+CLASSES = {"flowmo": FlowMoWM, "lewm": LeWM, "rssm": RSSM, "tdmpc2": TDMPC2}
+LABELS = {"flowmo": "FlowMo-WM", "lewm": "LeWorldModel", "rssm": "PlaNet/RSSM", "tdmpc2": "TD-MPC2"}
+#: Parameter counts reported by the paper.
+PAPER_PARAMS = {"flowmo": 663_964, "lewm": 664_612, "rssm": 664_644, "tdmpc2": 667_780}
+
+
+def build(name: str, cfg: dict) -> WorldModel:
+    """The world model ``name`` from its config section (``cfg["models"][name]`` or that section itself)."""
+    if name not in CLASSES:
+        raise ValueError(f"unknown model {name!r}; expected one of {MODELS}")
+    section = cfg["models"][name] if "models" in cfg else cfg
+    return CLASSES[name](section)
+
+
+__all__ = ["CONTEXTS", "LABELS", "MODELS", "PAPER_PARAMS", "WorldModel", "build", "n_params"]

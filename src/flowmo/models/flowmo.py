@@ -1,0 +1,82 @@
+"""FlowMo-WM (paper: "FlowMo-WM Architecture", Eq. 1).
+
+* Shared CoordConv encoder of each frame (``layers.Encoder``).
+* Short branch: a GRU over the last K_z = 8 embeddings with the action that
+  led into each frame gives the object-motion state z_t in R^112.
+* Long branch: a separate GRU over the 32-step history at stride 4 (frames
+  t-28, t-24, ..., t, each with the 4 actions since the previous strided
+  frame, concatenated) and a linear read-out give the context c_t in R^8.
+* Transition: z_{t+1} = z_t + F(z_t, a_t) + R(z_t, a_t, c_t) - R(z_t, a_t, 0):
+  ``base`` is F, ``drift`` is R, and the drift residual is exactly zero when
+  c = 0 (both R calls then see identical inputs).
+* A pose head maps z to (x, y, cos, sin); the transition is rolled out for H
+  steps with c_t held fixed.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from flowmo.models.base import WorldModel, check_context
+from flowmo.models.layers import Encoder, PoseHead, mlp
+
+SHORT = tuple(range(-7, 1))  # K_z = 8 most recent frames
+LONG = tuple(range(-28, 1, 4))  # 32-step history at stride 4
+STRIDE = 4
+
+
+class FlowMoWM(WorldModel):
+    offsets = tuple(sorted(set(SHORT) | set(LONG)))
+
+    def __init__(self, cfg: dict):
+        super().__init__()
+        self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
+        e, z, c = cfg["embed"], cfg["z_dim"], cfg["c_dim"]
+        self.short_gru = nn.GRU(e + 3, z, batch_first=True)
+        self.long_gru = nn.GRU(e + 3 * STRIDE, cfg["long_hidden"], batch_first=True)
+        self.context_head = nn.Linear(cfg["long_hidden"], c)
+        w = cfg["transition_hidden"]
+        self.F = mlp([z + 3, w, w, z])
+        self.R = mlp([z + 3 + c, cfg["drift_hidden"], cfg["drift_hidden"], z])
+        self.head = PoseHead(z, cfg["head_hidden"])
+        self.c_dim = c
+        self._short = self.offset_columns(SHORT)
+        self._long = self.offset_columns(LONG)
+
+    def encode(self, frames, index, hist_actions):
+        """(z_t, c_t) from the history."""
+        emb = self.encoder(frames)[index]  # (B, K, E)
+        short_in = torch.cat([emb[:, self._short], hist_actions[:, -len(SHORT):]], dim=-1)
+        _, z = self.short_gru(short_in)
+        B = hist_actions.shape[0]
+        n = len(LONG)
+        # frame at offset o = -28 + 4j gets a_{t+o-4 .. t+o-1} = hist_actions[:, o+28 : o+32]
+        stride_actions = hist_actions[:, -STRIDE * n:].reshape(B, n, STRIDE * 3)
+        _, h = self.long_gru(torch.cat([emb[:, self._long], stride_actions], dim=-1))
+        return z[0], self.context_head(h[0])
+
+    def base(self, z, a):
+        """F(z, a): action-conditioned base dynamics."""
+        return self.F(torch.cat([z, a], dim=-1))
+
+    def drift(self, z, a, c):
+        """R(z, a, c): context-dependent drift."""
+        return self.R(torch.cat([z, a, c], dim=-1))
+
+    def transition(self, z, a, c):
+        """z + F(z, a) + R(z, a, c) - R(z, a, 0)."""
+        return z + self.base(z, a) + (self.drift(z, a, c) - self.drift(z, a, torch.zeros_like(c)))
+
+    def rollout(self, state, fut_actions, context="inferred", perm=None):
+        z, c = state
+        perm = check_context(context, perm, z.shape[0])
+        if context == "zero":
+            c = torch.zeros_like(c)
+        elif context == "shuffled":
+            c = c[perm.to(c.device)]
+        poses = [self.head(z)]
+        for h in range(fut_actions.shape[1]):
+            z = self.transition(z, fut_actions[:, h], c)
+            poses.append(self.head(z))
+        return torch.stack(poses, dim=1), {}

@@ -1,0 +1,97 @@
+"""Layers shared by the four world models: the CoordConv image encoder, the pose head, MLPs, SimNorm.
+
+Paper: "FlowMo-WM Architecture".  Every model uses the same encoder family
+(``Encoder``: RGB plus normalized x and y coordinate maps, four stride-2
+convolutions with SiLU, adaptive average pooling, a linear projection and
+LayerNorm) and the same pose head (``PoseHead``: an MLP from a latent to the
+normalized pose (x, y, cos psi, sin psi)).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def mlp(sizes, act=nn.SiLU, out_act=None) -> nn.Sequential:
+    """Linear layers of the given sizes with ``act`` between them (and ``out_act`` after the last, if any)."""
+    layers = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(act())
+    if out_act is not None:
+        layers.append(out_act())
+    return nn.Sequential(*layers)
+
+
+class Encoder(nn.Module):
+    """CoordConv encoder: (U, S, S, 3) uint8 frames -> (U, embed) embeddings.
+
+    Input channels: RGB / 255 and the pixel centres' normalized world
+    coordinates x / 10 and y / 10 (the same normalization as the pose
+    targets; row 0 is y = 10, see ``flowmo.render``).  Four 3x3 stride-2
+    convolutions with SiLU, adaptive average pooling to ``pool`` x ``pool``,
+    a linear projection to ``embed`` and LayerNorm.  The parameter count does
+    not depend on the image size.
+    """
+
+    def __init__(self, channels=(32, 64, 64, 128), embed: int = 128, pool: int = 2):
+        super().__init__()
+        convs, c_in = [], 5
+        for c in channels:
+            convs += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.SiLU()]
+            c_in = c
+        self.conv = nn.Sequential(*convs)
+        self.pool = nn.AdaptiveAvgPool2d(pool)
+        self.proj = nn.Linear(c_in * pool * pool, embed)
+        self.norm = nn.LayerNorm(embed)
+        self.embed = embed
+        self._coords = {}
+
+    def coords(self, size: int, device, dtype) -> torch.Tensor:
+        key = (size, str(device), dtype)
+        if key not in self._coords:
+            centre = (torch.arange(size, device=device, dtype=dtype) + 0.5) / size
+            ys, xs = torch.meshgrid(1.0 - centre, centre, indexing="ij")
+            self._coords[key] = torch.stack([xs, ys])[None]  # (1, 2, S, S)
+        return self._coords[key]
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != torch.uint8:
+            raise ValueError(f"frames must be (U, S, S, 3) uint8, got {tuple(frames.shape)} {frames.dtype}")
+        dtype = self.proj.weight.dtype
+        x = frames.permute(0, 3, 1, 2).to(dtype) / 255.0
+        c = self.coords(frames.shape[1], frames.device, dtype).expand(frames.shape[0], -1, -1, -1)
+        x = self.conv(torch.cat([x, c], dim=1))
+        return self.norm(self.proj(self.pool(x).flatten(1)))
+
+
+class PoseHead(nn.Module):
+    """Latent -> normalized pose (x/10, y/10, cos psi, sin psi): an MLP with one hidden SiLU layer."""
+
+    def __init__(self, latent: int, hidden: int = 128):
+        super().__init__()
+        self.net = mlp([latent, hidden, 4])
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.net(z)
+
+
+class SimNorm(nn.Module):
+    """TD-MPC2's simplicial normalization: softmax over consecutive groups of ``group`` features."""
+
+    def __init__(self, group: int = 8):
+        super().__init__()
+        self.group = group
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        shape = z.shape
+        if shape[-1] % self.group:
+            raise ValueError(f"SimNorm needs a feature size divisible by {self.group}, got {shape[-1]}")
+        return torch.softmax(z.view(*shape[:-1], -1, self.group), dim=-1).view(shape)
+
+
+def gather_embeddings(emb: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """(U, E) embeddings of the unique frames and a (B, K) index -> (B, K, E)."""
+    return emb[index]

@@ -1,0 +1,73 @@
+"""PlaNet/RSSM-style comparison model: recurrent deterministic state plus a stochastic latent.
+
+Filtering over the 32-frame history: h_k = GRUCell([s_{k-1}, a_{k-1}], h_{k-1}),
+prior p(s_k | h_k) and posterior q(s_k | h_k, e_k), both diagonal Gaussians
+(std = softplus + 0.1); s_k is drawn from the posterior (its mean in eval
+mode).  The open-loop rollout continues with the prior (its mean in eval
+mode).  The shared pose head reads [h, s].  Auxiliary loss: the KL divergence
+KL(q || p) per history step, summed over the stochastic dimensions and
+clamped below at ``free_nats`` (PlaNet/Dreamer free bits), averaged over
+steps and batch; training weighs it by ``kl_weight``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.nn import functional as fn
+
+from flowmo.models.base import WorldModel
+from flowmo.models.layers import Encoder, PoseHead, mlp
+
+HISTORY = tuple(range(-31, 1))
+MIN_STD = 0.1
+
+
+def _gaussian(params):
+    mean, raw = params.chunk(2, dim=-1)
+    return mean, fn.softplus(raw) + MIN_STD
+
+
+class RSSM(WorldModel):
+    offsets = HISTORY
+
+    def __init__(self, cfg: dict):
+        super().__init__()
+        self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
+        d, s, w = cfg["deter"], cfg["stoch"], cfg["hidden"]
+        self.cell = nn.GRUCell(s + 3, d)
+        self.prior_net = mlp([d, w, 2 * s])
+        self.post_net = mlp([d + cfg["embed"], w, 2 * s])
+        self.head = PoseHead(d + s, cfg["head_hidden"])
+        self.deter, self.stoch = d, s
+        self.free_nats = float(cfg["free_nats"])
+
+    def _sample(self, mean, std):
+        return mean + std * torch.randn_like(std) if self.training else mean
+
+    def encode(self, frames, index, hist_actions):
+        emb = self.encoder(frames)[index]  # (B, 32, E)
+        B = emb.shape[0]
+        h = emb.new_zeros(B, self.deter)
+        s = emb.new_zeros(B, self.stoch)
+        kls = []
+        for k in range(emb.shape[1]):
+            h = self.cell(torch.cat([s, hist_actions[:, k]], dim=-1), h)
+            pm, ps = _gaussian(self.prior_net(h))
+            qm, qs = _gaussian(self.post_net(torch.cat([h, emb[:, k]], dim=-1)))
+            kl = (torch.log(ps / qs) + (qs ** 2 + (qm - pm) ** 2) / (2 * ps ** 2) - 0.5).sum(-1)
+            kls.append(kl)
+            s = self._sample(qm, qs)
+        kl = torch.stack(kls, dim=1)  # (B, 32)
+        return h, s, kl
+
+    def rollout(self, state, fut_actions, context="inferred", perm=None):
+        self._no_context(context)
+        h, s, kl = state
+        poses = [self.head(torch.cat([h, s], dim=-1))]
+        for t in range(fut_actions.shape[1]):
+            h = self.cell(torch.cat([s, fut_actions[:, t]], dim=-1), h)
+            s = self._sample(*_gaussian(self.prior_net(h)))
+            poses.append(self.head(torch.cat([h, s], dim=-1)))
+        aux = {"kl": torch.clamp(kl, min=self.free_nats).mean(), "kl_raw": kl.mean().detach()}
+        return torch.stack(poses, dim=1), aux

@@ -1,0 +1,46 @@
+"""TD-MPC2-style comparison model: compact SimNorm latent from a short history, MLP dynamics.
+
+The last K = 8 frames' embeddings and the actions that led into them are
+concatenated and mapped by an MLP to a latent z_t normalized with SimNorm
+(softmax over groups of 8), as TD-MPC2's encoder; the dynamics MLP predicts
+the next latent, again SimNorm-normalized, z_{h+1} = SimNorm(D(z_h, a_h)),
+as TD-MPC2's latent dynamics; the shared pose head reads every z.  No
+separate long-context branch.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from flowmo.models.base import WorldModel
+from flowmo.models.layers import Encoder, PoseHead, SimNorm, mlp
+
+HISTORY = tuple(range(-7, 1))
+
+
+class TDMPC2(WorldModel):
+    offsets = HISTORY
+
+    def __init__(self, cfg: dict):
+        super().__init__()
+        self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
+        d, w = cfg["latent"], cfg["hidden"]
+        k = len(HISTORY)
+        self.fuse = mlp([k * (cfg["embed"] + 3), w, d])
+        self.dynamics = mlp([d + 3, w, w, d])
+        self.simnorm = SimNorm(cfg["simnorm_group"])
+        self.head = PoseHead(d, cfg["head_hidden"])
+
+    def encode(self, frames, index, hist_actions):
+        emb = self.encoder(frames)[index]  # (B, 8, E)
+        x = torch.cat([emb, hist_actions[:, -len(HISTORY):]], dim=-1).flatten(1)
+        return self.simnorm(self.fuse(x))
+
+    def rollout(self, state, fut_actions, context="inferred", perm=None):
+        self._no_context(context)
+        z = state
+        poses = [self.head(z)]
+        for h in range(fut_actions.shape[1]):
+            z = self.simnorm(self.dynamics(torch.cat([z, fut_actions[:, h]], dim=-1)))
+            poses.append(self.head(z))
+        return torch.stack(poses, dim=1), {}

@@ -1,0 +1,252 @@
+"""Training of the four world models (paper: "Training and Evaluation").
+
+Loss, per window (reductions: sum over the H horizon steps and over
+coordinates, mean over the batch):
+
+    L = sum_h [ lambda_p ||p_hat_{t+h} - p_{t+h}||^2 + lambda_theta ||r_hat_{t+h} - r_{t+h}||^2 ]   (h = 1..H)
+      + w_current ||y_hat_t - y_t||^2                                  (current-pose reconstruction)
+      + w_delta sum_h ||(y_hat_{t+h} - y_hat_{t+h-1}) - (y_{t+h} - y_{t+h-1})||^2   (motion deltas)
+      [+ kl_weight KL  for rssm]
+
+with p the normalized position, r = (cos psi, sin psi), y = (p, r),
+lambda_p = 1, lambda_theta = 2, w_current = 1, w_delta = 0.5.  AdamW;
+the same sampler, budget and split for all four models: the batch of step k
+depends only on (seed, k), never on the model.
+
+A run checkpoints every ``checkpoint_every`` steps (model, optimizer, torch
+RNG state, metrics so far) under a name derived from its configuration; a run
+started again resumes from it and ends with the same weights as an
+uninterrupted run.  A non-finite loss stops the run naming the step.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from flowmo.data import load_dataset
+from flowmo.io import atomic_write_bytes, atomic_write_text
+from flowmo.models import MODELS, build, n_params
+from flowmo.seeding import int_seed_for, rng_for
+from flowmo.windows import WindowBatcher, draw_pool, window_index
+
+MODEL_FORMAT = "flowmo-model"
+CKPT_FORMAT = "flowmo-checkpoint"
+VERSION = 1
+METRIC_FIELDS = ("step", "loss", "rollout", "current", "delta", "kl", "wall_s", "samples_per_s")
+
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (non-finite loss, bad input)."""
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint or model file that is corrupt or does not match what was asked for."""
+
+
+def model_section(cfg: dict, name: str) -> dict:
+    """A model's architecture: its own section plus the shared encoder and pose-head settings."""
+    m = cfg["models"]
+    return {**m[name], "channels": list(m["encoder_channels"]), "head_hidden": m["head_hidden"]}
+
+
+def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
+    """Identity of a training run: model, its architecture, windows, training settings, seed and data."""
+    ident = {
+        "model": name,
+        "arch": model_section(cfg, name),
+        "windows": cfg["windows"],
+        "train": {k: v for k, v in cfg["train"].items() if k not in ("device", "log_every")},
+        "seed": cfg["seed"],
+        "render": cfg["render"],
+        "data": {k: v["sha256"] for k, v in sorted(data_manifest["columns"].items())},
+    }
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
+
+
+def resolve_device(setting: str) -> torch.device:
+    if setting == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if setting == "cuda" and not torch.cuda.is_available():
+        raise TrainingError("train.device is 'cuda' but no CUDA device is available")
+    return torch.device(setting)
+
+
+def pose_losses(pred: torch.Tensor, target: torch.Tensor, w: dict) -> dict:
+    """The loss terms of the module docstring from (B, H+1, 4) predictions and targets."""
+    err = pred - target
+    rollout = (w["position"] * err[:, 1:, :2].pow(2).sum(-1) + w["heading"] * err[:, 1:, 2:].pow(2).sum(-1))
+    dpred = pred[:, 1:] - pred[:, :-1]
+    dtrue = target[:, 1:] - target[:, :-1]
+    return {
+        "rollout": rollout.sum(1).mean(),
+        "current": err[:, 0].pow(2).sum(-1).mean(),
+        "delta": (dpred - dtrue).pow(2).sum(-1).sum(1).mean(),
+    }
+
+
+def total_loss(terms: dict, aux: dict, w: dict) -> torch.Tensor:
+    loss = terms["rollout"] + w["current"] * terms["current"] + w["delta"] * terms["delta"]
+    if "kl" in aux:
+        loss = loss + w["kl"] * aux["kl"]
+    return loss
+
+
+def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int) -> np.ndarray:
+    """The windows of training step ``step``: consecutive slices of per-epoch permutations of the pool."""
+    pos = step * batch + np.arange(batch)
+    epoch, within = pos // len(pool), pos % len(pool)
+    out = np.empty((batch, 2), dtype=np.int64)
+    for e in np.unique(epoch):  # at most two epochs meet in one batch
+        perm = rng_for(seed, "train-sampler", int(e)).permutation(len(pool))
+        sel = epoch == e
+        out[sel] = pool[perm[within[sel]]]
+    return out
+
+
+def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0) -> tuple:
+    """One AdamW step on a batch of windows; refuses a non-finite loss before touching the weights.
+
+    Returns the loss, its terms, the model's auxiliary terms and the number of distinct frames encoded.
+    """
+    b = batcher.batch(windows, model.offsets)
+    pred, aux = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
+    terms = pose_losses(pred, b["target"], w)
+    loss = total_loss(terms, aux, w)
+    if not torch.isfinite(loss):
+        detail = {k: float(v.detach()) for k, v in terms.items()}
+        raise TrainingError(f"{name}: loss is {loss.item()} at step {step} (terms: {detail})")
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    if grad_clip > 0:
+        torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
+    opt.step()
+    return loss, terms, aux, b["frames"].shape[0]
+
+
+def _save(obj, path: Path) -> None:
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path, fmt: str) -> dict:
+    """torch.load with weights_only=True, refusing corrupt or foreign files with a clear message."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: missing")
+    try:
+        obj = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises several types for a damaged zip or pickle
+        raise CheckpointError(f"{path}: unreadable or corrupt checkpoint ({type(e).__name__}: {e})") from None
+    if not isinstance(obj, dict) or obj.get("format") != fmt or obj.get("version") != VERSION:
+        raise CheckpointError(f"{path}: not a {fmt} file of version {VERSION}")
+    return obj
+
+
+def load_model(path, expect_model: str | None = None, cfg: dict | None = None, device="cpu"):
+    """A trained model from ``path`` (eval mode) and its metadata.
+
+    ``expect_model`` and ``cfg`` (the current config) guard against using a
+    model of another name or architecture.
+    """
+    obj = load_checkpoint(path, MODEL_FORMAT)
+    name = obj["model"]
+    if expect_model is not None and name != expect_model:
+        raise CheckpointError(f"{path}: holds model {name!r}, expected {expect_model!r}")
+    if cfg is not None and model_section(cfg, name) != obj["arch"]:
+        raise CheckpointError(f"{path}: architecture {obj['arch']} does not match the config's "
+                              f"{model_section(cfg, name)}")
+    model = build(name, obj["arch"])
+    try:
+        model.load_state_dict(obj["model_state"])
+    except RuntimeError as e:
+        raise CheckpointError(f"{path}: weights do not fit model {name!r} ({e})") from None
+    return model.to(device).eval(), obj
+
+
+def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir, log=print) -> dict:
+    """Train model ``name`` on the dataset ``data_dir``; write the model and its metrics CSV atomically."""
+    if name not in MODELS:
+        raise TrainingError(f"unknown model {name!r}; expected one of {MODELS}")
+    tc, horizon = cfg["train"], int(cfg["windows"]["horizon"])
+    ds = load_dataset(data_dir, expect={"split": "train"})
+    device = resolve_device(tc["device"])
+    fp = fingerprint(name, cfg, ds.manifest)
+    windows = window_index(ds.n_episodes, ds.steps, horizon)
+    pool = draw_pool(windows, int(tc["pool"]), cfg["seed"], "train")
+    log(f"{name}: {len(windows)} valid training windows ({len(windows) // ds.n_episodes} per episode), "
+        f"pool of {len(pool)}; {tc['steps']} steps of batch {tc['batch']} on {device}, "
+        f"{torch.get_num_threads()} torch threads")
+
+    torch.manual_seed(int_seed_for(cfg["seed"], "init", name))
+    model = build(name, model_section(cfg, name)).to(device)
+    log(f"{name}: {n_params(model):,} parameters")
+    opt = torch.optim.AdamW(model.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
+    torch.manual_seed(int_seed_for(cfg["seed"], "train-noise", name))
+    ckpt_path = Path(checkpoint_dir) / f"{name}-{fp[:16]}.pt"
+    start, rows = 0, []
+    if ckpt_path.exists():
+        ck = load_checkpoint(ckpt_path, CKPT_FORMAT)
+        if ck["fingerprint"] != fp:
+            raise CheckpointError(f"{ckpt_path}: its fingerprint does not match this run's configuration")
+        model.load_state_dict(ck["model_state"])
+        opt.load_state_dict(ck["optim_state"])
+        torch.set_rng_state(ck["torch_rng"])
+        start, rows = int(ck["step"]), [list(r) for r in ck["metrics"]]
+        log(f"{name}: resuming from {ckpt_path} at step {start}")
+
+    batcher = WindowBatcher(ds, horizon, cfg["render"]["size"], device)
+    w = tc["loss"]
+    model.train()
+    t0 = time.perf_counter()
+    t_last, n_last = t0, 0
+    bar = tqdm(range(start, tc["steps"]), initial=start, total=tc["steps"], desc=f"train {name}",
+               mininterval=5.0, file=sys.stderr)
+    acc = {"loss": 0.0, "rollout": 0.0, "current": 0.0, "delta": 0.0, "kl": 0.0}
+    n_acc = 0
+    for step in bar:
+        loss, terms, aux, _ = train_step(model, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), w,
+                                         tc["grad_clip"], name, step)
+        for k, v in (("loss", loss), *terms.items(), ("kl", aux.get("kl_raw", torch.zeros(())))):
+            acc[k] += float(v.detach())
+        n_acc += 1
+        done = step + 1
+        if done % tc["log_every"] == 0 or done == tc["steps"]:
+            now = time.perf_counter()
+            rate = (done - start - n_last) * tc["batch"] / max(now - t_last, 1e-9)
+            rows.append([done, *(acc[k] / n_acc for k in ("loss", "rollout", "current", "delta", "kl")),
+                         round(now - t0, 3), round(rate, 1)])
+            bar.set_postfix(loss=f"{acc['loss'] / n_acc:.4f}")
+            t_last, n_last = now, done - start
+            acc = dict.fromkeys(acc, 0.0)
+            n_acc = 0
+        if done % tc["checkpoint_every"] == 0 and done < tc["steps"]:
+            _save({"format": CKPT_FORMAT, "version": VERSION, "model": name, "fingerprint": fp, "step": done,
+                   "model_state": model.state_dict(), "optim_state": opt.state_dict(),
+                   "torch_rng": torch.get_rng_state(), "metrics": rows}, ckpt_path)
+    bar.close()
+    model.eval()
+    _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, "arch": model_section(cfg, name),
+           "fingerprint": fp, "step": int(tc["steps"]), "n_params": n_params(model),
+           "model_state": {k: v.detach().cpu() for k, v in model.state_dict().items()}}, Path(out_model))
+    text = io.StringIO()
+    wr = csv.writer(text, lineterminator="\n")
+    wr.writerow(METRIC_FIELDS)
+    for r in rows:
+        wr.writerow([r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]])
+    atomic_write_text(out_metrics, text.getvalue())
+    if ckpt_path.exists():
+        ckpt_path.unlink()
+    final = rows[-1] if rows else None
+    log(f"{name}: done, final loss {final[1]:.5f}" if final else f"{name}: done")
+    return {"rows": rows, "fingerprint": fp}

@@ -1,0 +1,154 @@
+"""The four world models (flowmo.models) and windows (flowmo.windows)."""
+
+import numpy as np
+import pytest
+import torch
+
+from flowmo.config import REPO_ROOT, load
+from flowmo.data import Dataset, build_episodes
+from flowmo.models import MODELS, PAPER_PARAMS, build, n_params
+from flowmo.models.flowmo import LONG, SHORT
+from flowmo.models.layers import Encoder, SimNorm
+from flowmo.train import model_section
+from flowmo.windows import HISTORY, WindowBatcher, draw_pool, pose_targets, valid_times, window_index
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+
+
+@pytest.fixture(scope="module")
+def dataset(cfg):
+    cols, _ = build_episodes(cfg, "train")
+    return Dataset(None, {"n_episodes": cfg["data"]["train_episodes"], "steps": cfg["data"]["steps"]}, cols)
+
+
+@pytest.fixture(scope="module")
+def batcher(cfg, dataset):
+    return WindowBatcher(dataset, cfg["windows"]["horizon"], cfg["render"]["size"])
+
+
+def some_windows(cfg, n=6):
+    w = window_index(cfg["data"]["train_episodes"], cfg["data"]["steps"], cfg["windows"]["horizon"])
+    return w[np.random.default_rng(0).choice(len(w), n, replace=False)]
+
+
+def test_window_counts_match_the_paper():
+    assert len(valid_times(300, 60)) == 209
+    assert len(window_index(2400, 300, 60)) == 501_600
+    w = window_index(3, 100, 20)
+    assert w[:, 1].min() == HISTORY and w[:, 1].max() == 100 - 20
+    pool = draw_pool(window_index(50, 300, 60), 4000, 1, "train")
+    assert len(np.unique(pool[:, 0] * 1000 + pool[:, 1])) == 4000, "drawn without replacement"
+    with pytest.raises(ValueError, match="only"):
+        draw_pool(w, 10_000, 1, "train")
+
+
+def test_window_index_convention(cfg, dataset, batcher):
+    H = cfg["windows"]["horizon"]
+    w = some_windows(cfg, 4)
+    b = batcher.batch(w, (0,))
+    for i, (ep, t) in enumerate(w):
+        np.testing.assert_allclose(b["hist_actions"][i].numpy(), dataset["actions"][ep, t - HISTORY:t], atol=1e-7)
+        np.testing.assert_allclose(b["fut_actions"][i].numpy(), dataset["actions"][ep, t:t + H], atol=1e-7)
+        np.testing.assert_allclose(b["target"][i].numpy(), pose_targets(dataset["states"][ep, t:t + H + 1]),
+                                   atol=1e-6)
+
+
+def test_batch_renders_each_distinct_frame_once(cfg, dataset, batcher):
+    from flowmo.render import render
+    from flowmo.sim import BOATS
+
+    m = build("flowmo", model_section(cfg, "flowmo"))
+    w = some_windows(cfg, 5)
+    w[1] = w[0] + [0, 1]  # overlapping windows share frames
+    b = batcher.batch(w, m.offsets)
+    keys = {(e, t + o) for e, t in w for o in m.offsets}
+    assert b["frames"].shape[0] == len(keys)
+    for i, (ep, t) in enumerate(w):
+        for k, o in enumerate(m.offsets):
+            frame = b["frames"][b["index"][i, k]].numpy()
+            boat = BOATS[int(dataset["boat"][ep])]
+            expect = render(dataset["states"][ep, t + o, :3][None], boat, cfg["render"]["size"])
+            assert np.array_equal(frame, expect[0])
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_shapes_and_parameter_counts(name, cfg, batcher):
+    model = build(name, model_section(cfg, name)).eval()
+    n = n_params(model)
+    assert abs(n / PAPER_PARAMS[name] - 1) < 0.01, f"{name}: {n} parameters vs the paper's {PAPER_PARAMS[name]}"
+    b = batcher.batch(some_windows(cfg), model.offsets)
+    with torch.no_grad():
+        pred, aux = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
+    assert pred.shape == b["target"].shape == (6, cfg["windows"]["horizon"] + 1, 4)
+    assert torch.isfinite(pred).all()
+    if name != "flowmo":
+        with pytest.raises(ValueError, match="no context"):
+            model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"], context="zero")
+
+
+def test_flowmo_branches_and_dimensions(cfg, batcher):
+    m = build("flowmo", model_section(cfg, "flowmo")).eval()
+    assert SHORT == tuple(range(-7, 1)) and LONG == (-28, -24, -20, -16, -12, -8, -4, 0)
+    assert len(m.offsets) == 14, "short and long branches share frames t-4 and t"
+    b = batcher.batch(some_windows(cfg), m.offsets)
+    with torch.no_grad():
+        z, c = m.encode(b["frames"], b["index"], b["hist_actions"])
+    assert z.shape == (6, 112) and c.shape == (6, 8)
+
+
+def test_zero_context_is_exactly_the_base_transition(cfg, batcher):
+    torch.manual_seed(0)
+    m = build("flowmo", model_section(cfg, "flowmo")).eval()
+    b = batcher.batch(some_windows(cfg), m.offsets)
+    with torch.no_grad():
+        z, c = m.encode(b["frames"], b["index"], b["hist_actions"])
+        a = b["fut_actions"][:, 0]
+        zero = torch.zeros_like(c)
+        assert torch.equal(m.transition(z, a, zero), z + m.base(z, a))
+        assert not torch.equal(m.transition(z, a, c), z + m.base(z, a))
+        pred_zero, _ = m.rollout((z, c), b["fut_actions"], context="zero")
+        zz, manual = z, [m.head(z)]
+        for h in range(b["fut_actions"].shape[1]):
+            zz = zz + m.base(zz, b["fut_actions"][:, h])
+            manual.append(m.head(zz))
+        assert torch.equal(pred_zero, torch.stack(manual, 1))
+        inferred, _ = m.rollout((z, c), b["fut_actions"])
+        perm = torch.tensor([1, 2, 3, 4, 5, 0])
+        shuffled, _ = m.rollout((z, c), b["fut_actions"], context="shuffled", perm=perm)
+        assert not torch.allclose(shuffled, inferred)
+        # shuffling permutes the context only: window i rolls out with window perm[i]'s context
+        manual_i, _ = m.rollout((z[:1], c[perm[:1]]), b["fut_actions"][:1])
+        assert torch.allclose(shuffled[:1], manual_i, atol=1e-6)
+        with pytest.raises(ValueError, match="context"):
+            m.rollout((z, c), b["fut_actions"], context="random")
+
+
+def test_rssm_samples_in_training_and_is_deterministic_in_eval(cfg, batcher):
+    m = build("rssm", model_section(cfg, "rssm"))
+    b = batcher.batch(some_windows(cfg), m.offsets)
+    args = (b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
+    m.eval()
+    with torch.no_grad():
+        a, aux = m(*args)
+        assert torch.equal(a, m(*args)[0])
+    assert aux["kl"] >= cfg["models"]["rssm"]["free_nats"]
+    m.train()
+    with torch.no_grad():
+        assert not torch.equal(m(*args)[0], m(*args)[0])
+
+
+def test_simnorm_and_encoder_coordinates():
+    z = torch.randn(3, 16)
+    s = SimNorm(8)(z)
+    assert torch.allclose(s.view(3, 2, 8).sum(-1), torch.ones(3, 2))
+    with pytest.raises(ValueError):
+        SimNorm(8)(torch.randn(3, 12))
+    enc = Encoder()
+    c = enc.coords(4, "cpu", torch.float32)[0]
+    assert torch.allclose(c[0, 0], torch.tensor([0.125, 0.375, 0.625, 0.875]))  # x grows with the column
+    assert torch.allclose(c[1, :, 0], torch.tensor([0.875, 0.625, 0.375, 0.125]))  # y falls with the row
+    with pytest.raises(ValueError, match="uint8"):
+        enc(torch.zeros(2, 32, 32, 3))
