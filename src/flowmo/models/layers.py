@@ -31,16 +31,21 @@ class Encoder(nn.Module):
     Input channels: RGB / 255 and the pixel centres' normalized world
     coordinates x / 10 and y / 10 (the same normalization as the pose
     targets; row 0 is y = 10, see ``flowmo.render``).  Four 3x3 stride-2
-    convolutions with SiLU, adaptive average pooling to ``pool`` x ``pool``,
-    a linear projection to ``embed`` and LayerNorm.  The parameter count does
-    not depend on the image size.
+    convolutions, each followed by a per-frame, per-channel normalization over
+    the image (GroupNorm with one group per channel) and SiLU; adaptive
+    average pooling to ``pool`` x ``pool``, a linear projection to ``embed``
+    and LayerNorm.  The normalization removes each channel's image-wide
+    pattern (water and coordinate ramps), so the few pixels of the boat carry
+    the signal from the first step (paper/PROTOCOL.md, section 9).  A frame's
+    embedding depends on that frame alone.  The parameter count does not
+    depend on the image size.
     """
 
     def __init__(self, channels=(32, 64, 64, 128), embed: int = 128, pool: int = 2):
         super().__init__()
         convs, c_in = [], 5
         for c in channels:
-            convs += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.SiLU()]
+            convs += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.GroupNorm(c, c), nn.SiLU()]
             c_in = c
         self.conv = nn.Sequential(*convs)
         self.pool = nn.AdaptiveAvgPool2d(pool)
