@@ -137,3 +137,9 @@ train:
   checkpoint_every: 100          # steps between resume checkpoints (a multiple of log_every)
   log_every: 10                  # steps per metrics row
   device: auto                   # auto (cuda if available), cpu or cuda
+
+eval:
+  windows: 2048                  # held-out windows from test episodes, the same for every model; paper: 16,384
+  batch: 256                     # windows per inference chunk
+  bootstrap: 1000                # resamples of the 95 % bootstrap interval over episodes
+  probe_alphas: [-2, 5, 15]      # ridge penalties of the probes: logspace(low, high, count)

@@ -15,3 +15,6 @@ train:
   pool: 393216                   # drawn from the 501,600 valid windows
   checkpoint_every: 1000
   log_every: 50
+
+eval:
+  windows: 16384

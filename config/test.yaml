@@ -18,3 +18,8 @@ train:
   pool: 256
   checkpoint_every: 2
   log_every: 2
+
+eval:
+  windows: 96
+  batch: 32
+  bootstrap: 50

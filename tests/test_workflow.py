@@ -61,13 +61,31 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     base = TEST_PROFILE.read_text()
     render = tmp_path / "render.yaml"
     render.write_text(base.replace("size: 32", "size: 48"))
-    assert planned(workdir, render) == {"all"} | {f"train_{m}" for m in MODELS}, "images change: models retrain"
+    evaluation = {"gather_prediction", "ablation", "probes"}
+    every_model = {f"{verb}_{m}" for verb in ("train", "evaluate") for m in MODELS}
+    assert planned(workdir, render) == {"all"} | every_model | evaluation, "images change: models retrain"
     arch = tmp_path / "arch.yaml"
     arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
-    assert planned(workdir, arch) == {"all", "train_lewm", "count_params"}
+    assert planned(workdir, arch) == {"all", "train_lewm", "count_params", "evaluate_lewm", "gather_prediction",
+                                      "probes"}, "one model's architecture: that model and what reads it"
+    style = tmp_path / "eval.yaml"
+    style.write_text(base.replace("bootstrap: 50", "bootstrap: 60"))
+    assert planned(workdir, style) == {"all"} | {f"evaluate_{m}" for m in MODELS} | evaluation
     seed = tmp_path / "seed.yaml"
     seed.write_text(base + "\nseed: 7\n")
     assert {"generate_dataset", "train_flowmo"} <= planned(workdir, seed)
+
+
+def test_evaluation_outputs(workdir):
+    ev = workdir / "results" / "eval"
+    pred = ev.joinpath("prediction.csv").read_text().splitlines()
+    assert pred[0] == "model,h,metric,mean,lo,hi"
+    assert {r.split(",")[0] for r in pred[1:]} == set(MODELS)
+    summary = ev.joinpath("prediction_summary.csv").read_text().splitlines()
+    assert summary[0] == "model,pos@20,pos@60,heading@60" and len(summary) == 1 + len(MODELS)
+    assert {r.split(",")[0] for r in ev.joinpath("ablation.csv").read_text().splitlines()[1:]} == {
+        "inferred", "zero", "shuffled"}
+    assert ev.joinpath("probes.csv").read_text().startswith("model,features,target,r2,n_fit,n_score")
 
 
 def test_models_and_parameter_table(workdir):

@@ -70,6 +70,39 @@ def cmd_params(args) -> None:
     atomic_write_text(args.out, "\n".join(lines) + "\n")
 
 
+EVAL_SECTIONS = ("seed", "render", "windows", "models", "train", "eval")
+
+
+def cmd_evaluate(args) -> None:
+    from flowmo.evaluate import evaluate_model
+
+    cfg = _config(args, EVAL_SECTIONS, partial=("models",))
+    evaluate_model(args.model, cfg, args.checkpoint, args.data, args.out, log=lambda m: print(m, flush=True))
+
+
+def cmd_gather_prediction(args) -> None:
+    from flowmo.evaluate import gather_prediction
+
+    gather_prediction(args.inputs, args.out, args.summary)
+
+
+def cmd_ablation(args) -> None:
+    from flowmo.evaluate import ablation
+
+    cfg = _config(args, EVAL_SECTIONS, partial=("models",))
+    ablation(cfg, args.checkpoint, args.data, args.out, log=lambda m: print(m, flush=True))
+
+
+def cmd_probes(args) -> None:
+    from flowmo.probes import run_probes
+
+    cfg = _config(args, EVAL_SECTIONS)
+    paths = dict(zip(args.models, args.checkpoints))
+    if len(args.models) != len(args.checkpoints):
+        raise ConfigError("give one --checkpoints file per --models name")
+    run_probes(cfg, paths, args.data, args.out, log=lambda m: print(m, flush=True))
+
+
 def cmd_inspect_dataset(args) -> None:
     import numpy as np
 
@@ -109,6 +142,36 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="CSV to write")
     _add_config_args(p)
     p.set_defaults(fn=cmd_params)
+
+    models = ("flowmo", "lewm", "rssm", "tdmpc2")
+    p = sub.add_parser("evaluate", help="open-loop prediction metrics of one model on the test windows")
+    p.add_argument("--model", required=True, choices=models)
+    p.add_argument("--checkpoint", required=True, help="trained model file")
+    p.add_argument("--data", required=True, help="test dataset directory")
+    p.add_argument("--out", required=True, help="per-horizon CSV")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_evaluate)
+
+    p = sub.add_parser("gather-prediction", help="all models' prediction CSVs into one, plus the summary")
+    p.add_argument("inputs", nargs="+")
+    p.add_argument("--out", required=True)
+    p.add_argument("--summary", required=True)
+    p.set_defaults(fn=cmd_gather_prediction)
+
+    p = sub.add_parser("ablation", help="FlowMo-WM with inferred, zero and shuffled context")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True)
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_ablation)
+
+    p = sub.add_parser("probes", help="frozen linear probes of the models' latents")
+    p.add_argument("--models", nargs="+", required=True, choices=models)
+    p.add_argument("--checkpoints", nargs="+", required=True)
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True)
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_probes)
 
     p = sub.add_parser("inspect-dataset", help="verify a dataset against its manifest and summarize it")
     p.add_argument("path")

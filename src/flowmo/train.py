@@ -22,6 +22,7 @@ uninterrupted run.  A non-finite loss stops the run naming the step.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -101,13 +102,18 @@ def total_loss(terms: dict, aux: dict, w: dict) -> torch.Tensor:
     return loss
 
 
+@functools.lru_cache(maxsize=2)
+def _epoch_permutation(seed: int, epoch: int, n: int) -> np.ndarray:
+    return rng_for(seed, "train-sampler", epoch).permutation(n)
+
+
 def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int) -> np.ndarray:
     """The windows of training step ``step``: consecutive slices of per-epoch permutations of the pool."""
     pos = step * batch + np.arange(batch)
     epoch, within = pos // len(pool), pos % len(pool)
     out = np.empty((batch, 2), dtype=np.int64)
     for e in np.unique(epoch):  # at most two epochs meet in one batch
-        perm = rng_for(seed, "train-sampler", int(e)).permutation(len(pool))
+        perm = _epoch_permutation(seed, int(e), len(pool))
         sel = epoch == e
         out[sel] = pool[perm[within[sel]]]
     return out

@@ -30,11 +30,19 @@ def config_json(*sections):
     return sections_json(config, *sections)
 
 
+def _one_model(model):
+    """The config with only ``model``'s architecture in its models section."""
+    return dict(config, models={k: v for k, v in config["models"].items() if k not in MODELS or k == model})
+
+
 def train_config_json(model):
     """The sections a model's training depends on, with only that model's architecture.
 
     Changing another model's architecture does not rerun this model's training.
     """
-    models = {k: v for k, v in config["models"].items() if k not in MODELS or k == model}
-    cfg = dict(config, models=models)
-    return sections_json(cfg, "seed", "render", "windows", "models", "train")
+    return sections_json(_one_model(model), "seed", "render", "windows", "models", "train")
+
+
+def eval_config_json(model):
+    """What a model's evaluation depends on: its training's sections and the eval section."""
+    return sections_json(_one_model(model), "seed", "render", "windows", "models", "train", "eval")

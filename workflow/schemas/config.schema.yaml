@@ -42,7 +42,7 @@ $defs:
 
 type: object
 additionalProperties: false
-required: [seed, sim, data, render, windows, models, train]
+required: [seed, sim, data, render, windows, models, train, eval]
 properties:
   seed:
     description: master seed of every generator
@@ -265,3 +265,17 @@ properties:
       checkpoint_every: {type: integer, minimum: 1}
       log_every: {type: integer, minimum: 1}
       device: {enum: [auto, cpu, cuda]}
+  eval:
+    type: object
+    additionalProperties: false
+    required: [windows, batch, bootstrap, probe_alphas]
+    properties:
+      windows: {type: integer, minimum: 4, description: "held-out evaluation windows (test episodes only)"}
+      batch: {type: integer, minimum: 1, description: "windows per inference chunk"}
+      bootstrap: {type: integer, minimum: 10, description: "bootstrap resamples over episodes"}
+      probe_alphas:
+        description: "ridge penalties: logspace(low, high, count)"
+        type: array
+        items: {type: number}
+        minItems: 3
+        maxItems: 3

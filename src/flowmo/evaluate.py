@@ -1,0 +1,185 @@
+"""Open-loop prediction evaluation and prediction-time context ablations (paper: "Training and Evaluation", "Results").
+
+* Windows: ``eval.windows`` held-out windows drawn once from the *test*
+  episodes (``draw_pool(..., "eval")``), the same for every model and context.
+* Metrics per horizon h = 1..H: position error ||p_hat - p|| in workspace
+  units (metres: normalized positions times 10) and heading error, the
+  absolute wrapped angle between the predicted heading atan2(sin_hat,
+  cos_hat) (the (cos, sin) output normalized by taking its angle) and the
+  target heading, in radians.
+* Uncertainty: a 95 % percentile bootstrap over *episodes* (windows of one
+  episode are resampled together), ``eval.bootstrap`` resamples.
+* Context ablation (FlowMo-WM): inferred c_t, zero c_t = 0, and shuffled
+  c_t taken from window perm[i], perm a seeded derangement (one random cycle
+  through all evaluation windows, so no window keeps its own context).
+
+All inference runs under ``torch.no_grad()`` in eval mode, in chunks of
+``eval.batch`` windows whose frames are rendered once each.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from flowmo.data import load_dataset
+from flowmo.io import atomic_write_text
+from flowmo.models import MODELS
+from flowmo.seeding import rng_for
+from flowmo.sim import WORKSPACE
+from flowmo.train import load_model, resolve_device
+from flowmo.windows import WindowBatcher, draw_pool, window_index
+
+METRICS = ("position", "heading")
+SUMMARY = (("position", 20), ("position", 60), ("heading", 60))
+
+
+def eval_windows(test_ds, cfg: dict) -> np.ndarray:
+    """The evaluation windows: drawn from the test split only, identical for every model."""
+    if test_ds.manifest["split"] != "test":
+        raise ValueError(f"evaluation windows must come from the test split, got {test_ds.manifest['split']!r}")
+    all_w = window_index(test_ds.n_episodes, test_ds.steps, cfg["windows"]["horizon"])
+    return draw_pool(all_w, min(int(cfg["eval"]["windows"]), len(all_w)), cfg["seed"], "eval")
+
+
+def derangement(n: int, seed: int) -> np.ndarray:
+    """A seeded permutation with no fixed point: one random cycle through all n items (n >= 2)."""
+    if n < 2:
+        raise ValueError("a derangement needs at least two items")
+    sigma = rng_for(seed, "derangement", n).permutation(n)
+    perm = np.empty(n, dtype=np.int64)
+    perm[sigma] = np.roll(sigma, -1)
+    return perm
+
+
+def position_error(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """||p_hat - p|| in workspace units from normalized poses (..., 4)."""
+    return np.linalg.norm(pred[..., :2] - target[..., :2], axis=-1) * WORKSPACE
+
+
+def heading_error(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Absolute wrapped angle [rad] between predicted and target headings of poses (..., 4)."""
+    d = np.arctan2(pred[..., 3], pred[..., 2]) - np.arctan2(target[..., 3], target[..., 2])
+    return np.abs(np.angle(np.exp(1j * d)))
+
+
+def bootstrap(values: np.ndarray, episodes: np.ndarray, n_boot: int, seed: int, name: str):
+    """Mean over windows and its 95 % bootstrap interval over episodes: (mean, lo, hi), each (H,).
+
+    ``values`` (N, H) per window, ``episodes`` (N,) the window's episode.  Each
+    resample draws episodes with replacement and weighs their windows by the
+    draw count; all resamples at once as one matrix product.
+    """
+    uniq, inv = np.unique(episodes, return_inverse=True)
+    sums = np.zeros((len(uniq), values.shape[1]))
+    np.add.at(sums, inv, values)
+    counts = np.bincount(inv, minlength=len(uniq)).astype(np.float64)
+    rng = rng_for(seed, "bootstrap", name)
+    draws = rng.multinomial(len(uniq), np.full(len(uniq), 1.0 / len(uniq)), size=n_boot).astype(np.float64)
+    boot = (draws @ sums) / (draws @ counts)[:, None]
+    lo, hi = np.percentile(boot, [2.5, 97.5], axis=0)
+    return values.mean(axis=0), lo, hi
+
+
+def encode_all(model, batcher, windows, chunk: int):
+    """Latent states of all windows, chunk by chunk (each chunk renders its distinct frames once)."""
+    states = []
+    with torch.no_grad():
+        for i in range(0, len(windows), chunk):
+            b = batcher.batch(windows[i:i + chunk], model.offsets)
+            states.append(model.encode(b["frames"], b["index"], b["hist_actions"]))
+    if isinstance(states[0], tuple):
+        return tuple(torch.cat(parts) for parts in zip(*states))
+    return torch.cat(states)
+
+
+def rollout_all(model, batcher, windows, state, chunk: int, context="inferred", perm=None):
+    """Predicted poses (N, H+1, 4) and targets (N, H+1, 4) as float64 numpy arrays."""
+    preds, targets = [], []
+    if context == "shuffled":
+        z, c = state
+        state, context = (z, c[torch.as_tensor(perm)]), "inferred"  # the whole set's derangement
+    with torch.no_grad():
+        for i in range(0, len(windows), chunk):
+            b = batcher.batch(windows[i:i + chunk], ())
+            sl = slice(i, i + chunk)
+            part = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
+            pred, _ = model.rollout(part, b["fut_actions"], context=context)
+            preds.append(pred.double().cpu().numpy())
+            targets.append(b["target"].double().cpu().numpy())
+    return np.concatenate(preds), np.concatenate(targets)
+
+
+def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[str]:
+    rows = []
+    for metric, fn in (("position", position_error), ("heading", heading_error)):
+        err = fn(pred[:, 1:], target[:, 1:])  # (N, H)
+        mean, lo, hi = bootstrap(err, episodes, int(cfg["eval"]["bootstrap"]), cfg["seed"], f"{name}/{metric}")
+        for h in range(err.shape[1]):
+            rows.append(f"{label},{h + 1},{metric},{mean[h]:.6f},{lo[h]:.6f},{hi[h]:.6f}")
+    return rows
+
+
+def _setup(cfg, test_dir, device):
+    ds = load_dataset(test_dir, expect={"split": "test"})
+    dev = resolve_device(device or cfg["train"]["device"])
+    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"], dev)
+    return ds, batcher, eval_windows(ds, cfg), dev
+
+
+def evaluate_model(name: str, cfg: dict, model_path, test_dir, out_csv, device=None, log=print) -> Path:
+    """Per-horizon prediction metrics of one model: CSV (model, h, metric, mean, lo, hi)."""
+    ds, batcher, windows, dev = _setup(cfg, test_dir, device)
+    model, _ = load_model(model_path, expect_model=name, cfg=cfg, device=dev)
+    chunk = int(cfg["eval"]["batch"])
+    pred, target = rollout_all(model, batcher, windows, encode_all(model, batcher, windows, chunk), chunk)
+    rows = ["model,h,metric,mean,lo,hi", *metric_rows(name, pred, target, windows[:, 0], cfg, name)]
+    atomic_write_text(out_csv, "\n".join(rows) + "\n")
+    log(f"{name}: {len(windows)} test windows from {len(np.unique(windows[:, 0]))} episodes; "
+        + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(rows[1:]))))
+    return Path(out_csv)
+
+
+def ablation(cfg: dict, model_path, test_dir, out_csv, device=None, log=print) -> Path:
+    """FlowMo-WM with inferred, zero and shuffled context on the same windows: CSV (context, h, metric, ...)."""
+    ds, batcher, windows, dev = _setup(cfg, test_dir, device)
+    model, _ = load_model(model_path, expect_model="flowmo", cfg=cfg, device=dev)
+    chunk = int(cfg["eval"]["batch"])
+    state = encode_all(model, batcher, windows, chunk)
+    perm = derangement(len(windows), cfg["seed"])
+    rows = ["context,h,metric,mean,lo,hi"]
+    for context in ("inferred", "zero", "shuffled"):
+        pred, target = rollout_all(model, batcher, windows, state, chunk, context, perm)
+        new = metric_rows(context, pred, target, windows[:, 0], cfg, "ablation")
+        rows += new
+        log(f"context {context}: " + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(new))))
+    atomic_write_text(out_csv, "\n".join(rows) + "\n")
+    return Path(out_csv)
+
+
+def summary_values(rows) -> list[float]:
+    """pos@20, pos@60 and heading@60 (or the last horizon if shorter) from metric rows."""
+    table = {}
+    for r in rows:
+        label, h, metric, mean = r.split(",")[:4]
+        table[(metric, int(h))] = float(mean)
+    hmax = max(h for _, h in table)
+    return [table[(m, min(h, hmax))] for m, h in SUMMARY]
+
+
+def gather_prediction(csvs, out_csv, out_summary) -> None:
+    """All models' per-horizon rows in one CSV, and the summary (model, pos@20, pos@60, heading@60)."""
+    rows, summary = ["model,h,metric,mean,lo,hi"], ["model,pos@20,pos@60,heading@60"]
+    for path in csvs:
+        lines = Path(path).read_text().splitlines()
+        if not lines or lines[0] != rows[0]:
+            raise ValueError(f"{path}: not a prediction CSV (header {lines[:1]})")
+        rows += lines[1:]
+        name = lines[1].split(",")[0]
+        if name not in MODELS:
+            raise ValueError(f"{path}: unknown model {name!r}")
+        summary.append(name + "," + ",".join(f"{v:.6f}" for v in summary_values(lines[1:])))
+    atomic_write_text(out_csv, "\n".join(rows) + "\n")
+    atomic_write_text(out_summary, "\n".join(summary) + "\n")

@@ -1,0 +1,91 @@
+"""Frozen linear probes of the learned factors (paper: "Representation analysis").
+
+Features, from the trained and frozen models on the evaluation windows of
+the test split: FlowMo-WM's z_t, c_t and [z_t, c_t]; each comparison model's
+latent state at t (lewm: z_t; rssm: [h_t, s_t], posterior mean; tdmpc2: the
+SimNorm latent z_t).  Targets, for analysis only (never seen in training):
+
+* ``momentum``: the body-frame velocity state (u, v, r) at t: surge and sway
+  velocity over ground and yaw rate;
+* ``local_flow``: the world-frame flow velocity (V_x, V_y) at the vehicle at t;
+* ``drift``: the episode-level drift, the episode's mean flow velocity
+  (mean V_x, mean V_y) along its states.
+
+Fit on the windows of one half of the test episodes (even episode index),
+score on the other half (odd): disjoint episodes.  Features are standardized
+on the fit set; ridge regression with its penalty chosen by efficient
+leave-one-out cross-validation over ``eval.probe_alphas``; R^2 averaged
+uniformly over a target's components.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from sklearn.linear_model import RidgeCV
+from sklearn.metrics import r2_score
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from flowmo.data import load_dataset
+from flowmo.evaluate import encode_all, eval_windows
+from flowmo.io import atomic_write_text
+from flowmo.train import load_model, resolve_device
+from flowmo.windows import WindowBatcher
+
+TARGETS = ("momentum", "local_flow", "drift")
+
+
+def probe_targets(ds, windows: np.ndarray) -> dict[str, np.ndarray]:
+    ep, t = windows[:, 0], windows[:, 1]
+    return {
+        "momentum": ds["states"][ep, t, 3:6],
+        "local_flow": ds["local_flow"][ep, t],
+        "drift": ds["drift"][ep, :2],
+    }
+
+
+def features(name: str, state) -> dict[str, np.ndarray]:
+    """Named feature matrices from a model's latent state."""
+    if name == "flowmo":
+        z, c = (s.double().cpu().numpy() for s in state)
+        return {"z": z, "c": c, "z+c": np.concatenate([z, c], axis=1)}
+    if name == "rssm":
+        h, s, _ = state
+        return {"latent": torch.cat([h, s], dim=1).double().cpu().numpy()}
+    return {"latent": state.double().cpu().numpy()}
+
+
+def fit_probe(x_fit, y_fit, x_score, y_score, alphas) -> float:
+    """R^2 on the score set of a standardized ridge probe fitted on the fit set."""
+    probe = make_pipeline(StandardScaler(), RidgeCV(alphas=alphas))
+    probe.fit(x_fit, y_fit)
+    return float(r2_score(y_score, probe.predict(x_score), multioutput="uniform_average"))
+
+
+def run_probes(cfg: dict, model_paths: dict, test_dir, out_csv, device=None, log=print) -> Path:
+    """Probe every model in ``model_paths`` (name -> file); CSV (model, features, target, r2, n_fit, n_score)."""
+    ds = load_dataset(test_dir, expect={"split": "test"})
+    dev = resolve_device(device or cfg["train"]["device"])
+    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"], dev)
+    windows = eval_windows(ds, cfg)
+    fit = windows[:, 0] % 2 == 0
+    if fit.all() or not fit.any():
+        raise ValueError("probes need evaluation windows from both even and odd test episodes")
+    lo, hi, n = cfg["eval"]["probe_alphas"]
+    alphas = np.logspace(lo, hi, int(n))
+    targets = probe_targets(ds, windows)
+    rows = ["model,features,target,r2,n_fit,n_score"]
+    for name, path in model_paths.items():
+        model, _ = load_model(path, expect_model=name, cfg=cfg, device=dev)
+        state = encode_all(model, batcher, windows, int(cfg["eval"]["batch"]))
+        for fname, x in features(name, state).items():
+            for tname in TARGETS:
+                y = targets[tname]
+                r2 = fit_probe(x[fit], y[fit], x[~fit], y[~fit], alphas)
+                rows.append(f"{name},{fname},{tname},{r2:.6f},{int(fit.sum())},{int((~fit).sum())}")
+                log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f}")
+    atomic_write_text(out_csv, "\n".join(rows) + "\n")
+    return Path(out_csv)
