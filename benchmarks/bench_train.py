@@ -74,6 +74,7 @@ def main():
         t_step = (time.perf_counter() - t) / args.steps
         # the encoder alone over the same number of distinct frames
         frames = batcher.batch(batch_windows(pool, 0, batch, cfg["seed"]), model.offsets)["frames"]
+        model.encoder(frames).sum().backward()  # warm-up
         t = time.perf_counter()
         for _ in range(args.steps):
             model.encoder(frames).sum().backward()
