@@ -15,6 +15,7 @@ import json
 import sys
 
 from flowmo.config import ConfigError, load, validate
+from flowmo.models import MODELS
 
 
 def _config(args, sections, partial=()) -> dict:
@@ -58,7 +59,7 @@ def cmd_train(args) -> None:
 
 def cmd_params(args) -> None:
     from flowmo.io import atomic_write_text
-    from flowmo.models import LABELS, MODELS, PAPER_PARAMS, build, n_params
+    from flowmo.models import LABELS, PAPER_PARAMS, build, n_params
     from flowmo.train import model_section
 
     cfg = _config(args, ("models",))
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
     p.set_defaults(fn=cmd_generate_dataset)
 
     p = sub.add_parser("train", help="train one world model on the training dataset")
-    p.add_argument("--model", required=True, choices=("flowmo", "lewm", "rssm", "tdmpc2"))
+    p.add_argument("--model", required=True, choices=MODELS)
     p.add_argument("--data", required=True, help="training dataset directory")
     p.add_argument("--out", required=True, help="trained model file (.pt)")
     p.add_argument("--metrics", required=True, help="metrics CSV")
@@ -143,9 +144,8 @@ def main(argv=None) -> int:
     _add_config_args(p)
     p.set_defaults(fn=cmd_params)
 
-    models = ("flowmo", "lewm", "rssm", "tdmpc2")
     p = sub.add_parser("evaluate", help="open-loop prediction metrics of one model on the test windows")
-    p.add_argument("--model", required=True, choices=models)
+    p.add_argument("--model", required=True, choices=MODELS)
     p.add_argument("--checkpoint", required=True, help="trained model file")
     p.add_argument("--data", required=True, help="test dataset directory")
     p.add_argument("--out", required=True, help="per-horizon CSV")
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
     p.set_defaults(fn=cmd_ablation)
 
     p = sub.add_parser("probes", help="frozen linear probes of the models' latents")
-    p.add_argument("--models", nargs="+", required=True, choices=models)
+    p.add_argument("--models", nargs="+", required=True, choices=MODELS)
     p.add_argument("--checkpoints", nargs="+", required=True)
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True)
