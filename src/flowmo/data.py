@@ -162,9 +162,6 @@ class Dataset:
     def steps(self) -> int:
         return self.manifest["steps"]
 
-    def boat_names(self) -> np.ndarray:
-        return np.array(self.manifest["vocab"]["boat"])[self.columns["boat"]]
-
 
 def load_dataset(path: str | Path, expect: dict | None = None) -> Dataset:
     """Load and verify a dataset directory.

@@ -32,7 +32,6 @@ from flowmo.sim import WORKSPACE
 from flowmo.train import load_model, resolve_device
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
-METRICS = ("position", "heading")
 SUMMARY = (("position", 20), ("position", 60), ("heading", 60))
 
 

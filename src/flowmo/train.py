@@ -208,6 +208,8 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
         model.load_state_dict(ck["model_state"])
         opt.load_state_dict(ck["optim_state"])
         torch.set_rng_state(ck["torch_rng"])
+        if device.type == "cuda" and "cuda_rng" in ck:
+            torch.cuda.set_rng_state(ck["cuda_rng"], device)
         start, rows = int(ck["step"]), [list(r) for r in ck["metrics"]]
         log(f"{name}: resuming from {ckpt_path} at step {start}")
 
@@ -237,9 +239,12 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
             acc = dict.fromkeys(acc, 0.0)
             n_acc = 0
         if done % tc["checkpoint_every"] == 0 and done < tc["steps"]:
-            _save({"format": CKPT_FORMAT, "version": VERSION, "model": name, "fingerprint": fp, "step": done,
-                   "model_state": model.state_dict(), "optim_state": opt.state_dict(),
-                   "torch_rng": torch.get_rng_state(), "metrics": rows}, ckpt_path)
+            ck = {"format": CKPT_FORMAT, "version": VERSION, "model": name, "fingerprint": fp, "step": done,
+                  "model_state": model.state_dict(), "optim_state": opt.state_dict(),
+                  "torch_rng": torch.get_rng_state(), "metrics": rows}
+            if device.type == "cuda":
+                ck["cuda_rng"] = torch.cuda.get_rng_state(device)
+            _save(ck, ckpt_path)
     bar.close()
     model.eval()
     _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, "arch": model_section(cfg, name),

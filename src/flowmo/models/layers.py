@@ -96,7 +96,3 @@ class SimNorm(nn.Module):
             raise ValueError(f"SimNorm needs a feature size divisible by {self.group}, got {shape[-1]}")
         return torch.softmax(z.view(*shape[:-1], -1, self.group), dim=-1).view(shape)
 
-
-def gather_embeddings(emb: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-    """(U, E) embeddings of the unique frames and a (B, K) index -> (B, K, E)."""
-    return emb[index]
