@@ -1,0 +1,75 @@
+"""Planning tasks, the task tracker and the LOS reference controllers (flowmo.plan)."""
+
+import numpy as np
+import pytest
+
+from flowmo.plan.los import LOS_METHODS, LOSController
+from flowmo.plan.runner import run_los
+from flowmo.plan.tasks import GOAL_RADIUS, HOLD_STEPS, INSIDE, TASKS, TaskInstance, Tracker, sample_task
+from flowmo.seeding import rng_for
+from flowmo.sim import BOATS, Flow, make_flow, sample_vehicle
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_task_instances(task):
+    a = [sample_task(task, rng_for(3, "task", task, i)) for i in range(20)]
+    b = [sample_task(task, rng_for(3, "task", task, i)) for i in range(20)]
+    for x, y in zip(a, b):
+        assert np.array_equal(x.start, y.start) and np.array_equal(x.goals, y.goals)
+        assert np.all((x.goals >= INSIDE[0]) & (x.goals <= INSIDE[1]))
+    n_goals = {"reach": 1, "station_keeping": 1, "square": 4, "zigzag": 5}[task]
+    assert {len(t.goals) for t in a} == {n_goals}
+    with pytest.raises(ValueError, match="unknown task"):
+        sample_task("slalom", rng_for(0))
+
+
+def test_tracker_advances_goals_and_holds_the_station():
+    corners = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]])
+    route = TaskInstance("square", np.array([0.0, 0.0, 0.0]), corners)
+    station = TaskInstance("station_keeping", np.array([0.0, 0.0, 0.0]), np.array([[2.0, 2.0]]))
+    tr = Tracker([route, station])
+    path = [[1.0, 0.1], [1.0, 1.0], [0.5, 1.0], [0.0, 1.0], [0.0, 0.0]]
+    for p in path:
+        tr.update(np.array([p, [2.0 + GOAL_RADIUS * 0.5, 2.0]]))
+    assert tr.success[0] and tr.steps[0] == 5, "four corners in order; the last closes the square"
+    assert not tr.success[1] and tr.hold[1] == 5
+    for _ in range(HOLD_STEPS - 5):
+        tr.update(np.array([[0.0, 0.0], [2.0, 2.0]]))
+    assert tr.success[1] and tr.steps[1] == HOLD_STEPS
+    assert np.array_equal(tr.segment_start()[0], [1.0, 0.0]) or tr.done[0]
+    # leaving the station resets the hold
+    tr2 = Tracker([station])
+    for k in range(HOLD_STEPS):
+        tr2.update(np.array([[2.0, 2.0] if k != HOLD_STEPS // 2 else [5.0, 5.0]]))
+    assert not tr2.success[0]
+
+
+@pytest.mark.parametrize("boat", BOATS)
+@pytest.mark.parametrize("method", LOS_METHODS)
+def test_every_los_controller_reaches_a_goal_without_flow(method, boat):
+    rng = rng_for(11, "los-test", method, boat)
+    n = 6
+    insts = [sample_task("reach", rng) for _ in range(n)]
+    params = np.stack([sample_vehicle(boat, rng).values for _ in range(n)])
+    res = run_los(method, [boat] * n, params, [Flow("none", {})] * n, insts, 0.1, 2)
+    assert res["success"].all(), res["final_distance"]
+    assert np.all(res["final_distance"] < GOAL_RADIUS)
+    assert np.all(res["steps"] < 300) and np.all(res["energy"] > 0)
+    assert np.all(np.abs(res["actions"]) <= 1.0)
+    if boat == "twin":
+        assert np.all(res["actions"][..., 2] == 0.0)
+
+
+def test_runs_are_deterministic_and_oracle_needs_the_flow():
+    rng = rng_for(5, "det")
+    insts = [sample_task("square", rng) for _ in range(3)]
+    params = np.stack([sample_vehicle("triangle", rng).values for _ in range(3)])
+    flows = [make_flow("vortex", rng) for _ in range(3)]
+    a = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2)
+    b = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2)
+    assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in a)
+    ctrl = LOSController("oracle_los", ["twin"], 0.1)
+    with pytest.raises(ValueError, match="true local flow"):
+        ctrl.act(np.zeros((1, 3)), np.zeros((1, 2)), np.ones((1, 2)))
+    with pytest.raises(ValueError, match="unknown LOS method"):
+        LOSController("magic_los", ["twin"], 0.1)
