@@ -73,3 +73,39 @@ def test_runs_are_deterministic_and_oracle_needs_the_flow():
         ctrl.act(np.zeros((1, 3)), np.zeros((1, 2)), np.ones((1, 2)))
     with pytest.raises(ValueError, match="unknown LOS method"):
         LOSController("magic_los", ["twin"], 0.1)
+
+
+def test_route_cost_rewards_progress_past_waypoints():
+    from flowmo.plan.planner import route_cost
+
+    goals = np.array([[[1.0, 0.0], [2.0, 0.0], [2.0, 0.0]]])  # two goals, padded
+    idx, n_goals = np.array([0]), np.array([2])
+    hover = np.tile([0.7, 0.0], (1, 1, 10, 1))  # just outside the first goal's radius
+    through = np.linspace([0.5, 0.0], [2.0, 0.0], 10)[None, None]  # passes the waypoint
+    c = route_cost(np.concatenate([hover, through], axis=1), goals, idx, n_goals)
+    assert c[0, 1] < c[0, 0]
+    # arriving at a waypoint never raises the cost-to-go
+    at = np.tile([1.0 - 0.6, 0.0], (1, 1, 1, 1))
+    before = np.tile([1.0 - 0.7, 0.0], (1, 1, 1, 1))
+    assert route_cost(at, goals, idx, n_goals)[0, 0] <= route_cost(before, goals, idx, n_goals)[0, 0]
+
+
+@pytest.mark.parametrize("boat, task", [("twin", "reach"), ("triangle", "reach"), ("triangle", "zigzag")])
+def test_sampling_planner_with_the_true_simulator_solves_tasks(boat, task):
+    """The planner and its cost apart from learning: the privileged simulator as the model."""
+    from flowmo.plan.planner import CEMPlanner, PlannerSettings
+    from flowmo.plan.runner import OraclePredictor, run_planned
+
+    rng = rng_for(2, "oracle", boat, task)
+    n = 2
+    insts = [sample_task(task, rng) for _ in range(n)]
+    params = np.stack([sample_vehicle(boat, rng).values for _ in range(n)])
+    flows = [make_flow("uniform", rng) for _ in range(n)]
+    settings = PlannerSettings(candidates=64, horizon=30, iterations=3, elites=8)
+    predictor = OraclePredictor([boat] * n, params, flows, 0.1, 2, settings.candidates)
+    planner = CEMPlanner(settings, np.array([boat == "twin"] * n), rng_for(2, "cem", boat, task))
+    res = run_planned(predictor, planner, [boat] * n, params, flows, insts, 0.1, 2, replan_every=5)
+    assert res["success"].all(), res["final_distance"]
+    assert np.all(np.abs(res["actions"]) <= 1.0)
+    if boat == "twin":
+        assert np.all(res["actions"][..., 2] == 0.0)
