@@ -109,3 +109,54 @@ def test_sampling_planner_with_the_true_simulator_solves_tasks(boat, task):
     assert np.all(np.abs(res["actions"]) <= 1.0)
     if boat == "twin":
         assert np.all(res["actions"][..., 2] == 0.0)
+
+
+@pytest.fixture(scope="module")
+def tiny_models(tmp_path_factory):
+    from flowmo.config import REPO_ROOT, load
+    from flowmo.data import generate_dataset
+    from flowmo.models import MODELS
+    from flowmo.train import train
+
+    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    root = tmp_path_factory.mktemp("plan")
+    data = generate_dataset(cfg, "train", root / "train", log=lambda m: None)
+    for m in MODELS:
+        train(m, cfg, data, root / f"{m}.pt", root / f"{m}.csv", root / "ckpt", log=lambda x: None)
+    return cfg, data, root
+
+
+@pytest.mark.parametrize("name", ["flowmo", "lewm", "rssm", "tdmpc2"])
+def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny_models):
+    import torch
+
+    from flowmo.data import load_dataset
+    from flowmo.plan.planner import CEMPlanner, PlannerSettings
+    from flowmo.plan.predictor import ModelPredictor
+    from flowmo.plan.runner import run_planned
+    from flowmo.train import load_model
+    from flowmo.windows import HISTORY, WindowBatcher
+
+    cfg, data, root = tiny_models
+    model, _ = load_model(root / f"{name}.pt", expect_model=name, cfg=cfg)
+    ds = load_dataset(data)
+    ep, t = 0, 40
+    boat = BOATS[int(ds["boat"][ep])]
+    pred = ModelPredictor(model, [boat], cfg["render"]["size"])
+    pred.observe(ds["states"][ep, t - HISTORY + 1][None])
+    for k in range(t - HISTORY + 2, t + 1):
+        pred.observe(ds["states"][ep, k][None], ds["actions"][ep, k - 1][None])
+    fut = ds["actions"][ep, t:t + 5][None, None]
+    b = WindowBatcher(ds, 5, cfg["render"]["size"]).batch(np.array([[ep, t]]), model.offsets)
+    with torch.no_grad():
+        ref, _ = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
+    np.testing.assert_allclose(pred(fut)[0, 0], ref[0].double().numpy(), atol=1e-4)
+    # one closed-loop planning episode end to end on the learned model
+    rng = rng_for(1, "learned", name)
+    inst = [sample_task("reach", rng)]
+    params = sample_vehicle("triangle", rng).values[None]
+    settings = PlannerSettings(candidates=16, horizon=10, iterations=2, elites=4)
+    planner = CEMPlanner(settings, np.array([False]), rng_for(1, "cem", name))
+    res = run_planned(ModelPredictor(model, ["triangle"], cfg["render"]["size"]), planner, ["triangle"], params,
+                      [Flow("none", {})], inst, 0.1, 2, replan_every=10)
+    assert res["steps"][0] > 0 and np.isfinite(res["final_distance"][0])

@@ -23,7 +23,14 @@ class WorldModel(nn.Module):
     offsets: tuple[int, ...] = (0,)
 
     def encode(self, frames, index, hist_actions):
-        """Latent state at time t from the history."""
+        """Latent state at time t from the history: each distinct frame encoded once, then gathered."""
+        return self.encode_embeddings(self.encoder(frames)[index], hist_actions)
+
+    def encode_embeddings(self, emb, hist_actions):
+        """Latent state from the (B, K, E) embeddings of the frames at ``offsets`` and the history actions.
+
+        The planner calls this with embeddings it keeps across steps, so no frame is encoded twice.
+        """
         raise NotImplementedError
 
     def rollout(self, state, fut_actions, context: str = "inferred", perm=None):

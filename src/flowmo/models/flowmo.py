@@ -44,9 +44,8 @@ class FlowMoWM(WorldModel):
         self._short = self.offset_columns(SHORT)
         self._long = self.offset_columns(LONG)
 
-    def encode(self, frames, index, hist_actions):
-        """(z_t, c_t) from the history."""
-        emb = self.encoder(frames)[index]  # (B, K, E)
+    def encode_embeddings(self, emb, hist_actions):
+        """(z_t, c_t) from the history's embeddings (B, K, E) and actions."""
         short_in = torch.cat([emb[:, self._short], hist_actions[:, -len(SHORT):]], dim=-1)
         _, z = self.short_gru(short_in)
         B = hist_actions.shape[0]

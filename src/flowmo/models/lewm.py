@@ -26,8 +26,8 @@ class LeWM(WorldModel):
         self.P = mlp([d + 3] + [w] * cfg["predictor_layers"] + [d])
         self.head = PoseHead(d, cfg["head_hidden"])
 
-    def encode(self, frames, index, hist_actions):
-        return self.proj(self.encoder(frames)[index[:, 0]])
+    def encode_embeddings(self, emb, hist_actions):
+        return self.proj(emb[:, 0])
 
     def rollout(self, state, fut_actions, context="inferred", perm=None):
         self._no_context(context)

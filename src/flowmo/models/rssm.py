@@ -45,8 +45,7 @@ class RSSM(WorldModel):
     def _sample(self, mean, std):
         return mean + std * torch.randn_like(std) if self.training else mean
 
-    def encode(self, frames, index, hist_actions):
-        emb = self.encoder(frames)[index]  # (B, 32, E)
+    def encode_embeddings(self, emb, hist_actions):
         B = emb.shape[0]
         h = emb.new_zeros(B, self.deter)
         s = emb.new_zeros(B, self.stoch)

@@ -31,8 +31,7 @@ class TDMPC2(WorldModel):
         self.simnorm = SimNorm(cfg["simnorm_group"])
         self.head = PoseHead(d, cfg["head_hidden"])
 
-    def encode(self, frames, index, hist_actions):
-        emb = self.encoder(frames)[index]  # (B, 8, E)
+    def encode_embeddings(self, emb, hist_actions):
         x = torch.cat([emb, hist_actions[:, -len(HISTORY):]], dim=-1).flatten(1)
         return self.simnorm(self.fuse(x))
 

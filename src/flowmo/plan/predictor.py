@@ -1,0 +1,62 @@
+"""A trained world model as the sampling planner's predictor.
+
+The model sees only what it was trained on: the real history of clean
+rendered frames and executed actions.  Each new frame is rendered and encoded
+once, when it is observed; its embedding is kept in a 32-step history (the
+window's ``HISTORY``), so a decision never re-encodes the history.  Start of
+an episode: the history is padded with the first frame's embedding and zero
+actions, which is exact for a boat that starts at rest with idle thrusters,
+as every planning episode does.  Per decision the latent state is computed
+once per episode, then every candidate of every episode is rolled out as one
+batched tensor under ``torch.no_grad()``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from flowmo.render import render
+from flowmo.windows import HISTORY
+
+
+def _repeat(state, n: int):
+    if isinstance(state, tuple):
+        return tuple(_repeat(s, n) for s in state)
+    return state.repeat_interleave(n, dim=0)
+
+
+class ModelPredictor:
+    def __init__(self, model, boats, size: int, device="cpu"):
+        self.model = model.eval()
+        self.boats = list(boats)
+        self.size = int(size)
+        self.device = torch.device(device)
+        self.cols = torch.as_tensor(np.asarray(model.offsets) + HISTORY - 1, device=self.device)
+        self.emb = None  # (E, HISTORY, embed)
+        self.actions = torch.zeros((len(self.boats), HISTORY, 3), device=self.device)
+        self._state = None
+
+    def observe(self, state: np.ndarray, action: np.ndarray | None = None) -> None:
+        """The simulator's new true state (n, 9) (rendered, never read otherwise) and the action that led to it."""
+        poses = state[:, :3]
+        frames = render(torch.as_tensor(poses, device=self.device), self.boats, self.size) \
+            if self.device.type != "cpu" else torch.from_numpy(render(poses, self.boats, self.size))
+        with torch.no_grad():
+            e = self.model.encoder(frames)
+        if self.emb is None:
+            self.emb = e[:, None].repeat(1, HISTORY, 1)
+        else:
+            self.emb = torch.cat([self.emb[:, 1:], e[:, None]], dim=1)
+            a = torch.as_tensor(action, dtype=torch.float32, device=self.device)
+            self.actions = torch.cat([self.actions[:, 1:], a[:, None]], dim=1)
+        self._state = None
+
+    def __call__(self, cand: np.ndarray) -> np.ndarray:
+        E, N, Hp, _ = cand.shape
+        with torch.no_grad():
+            if self._state is None:
+                self._state = self.model.encode_embeddings(self.emb[:, self.cols], self.actions)
+            fut = torch.as_tensor(cand.reshape(E * N, Hp, 3), dtype=torch.float32, device=self.device)
+            poses, _ = self.model.rollout(_repeat(self._state, N), fut)
+        return poses.double().cpu().numpy().reshape(E, N, Hp + 1, 4)
