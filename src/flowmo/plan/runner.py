@@ -1,4 +1,4 @@
-"""Run LOS controllers on the true simulator, a batch of episodes at once, and record each episode.
+"""Run episodes on the true simulator, a batch at once, under a LOS controller or the sampling planner.
 
 Record per episode: success, final distance to the terminal goal, energy
 sum_t ||a_t||^2 over the executed steps, steps (to success or the step
@@ -15,13 +15,17 @@ from flowmo.plan.tasks import TaskInstance, Tracker
 from flowmo.sim import STATE_DIM, WORKSPACE, Dynamics
 
 
-def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskInstance], dt: float,
-            substeps: int) -> dict:
-    """Episodes of one LOS method; every argument lists one entry per episode."""
+def run_episodes(policy, boats, params: np.ndarray, flows, instances: list[TaskInstance], dt: float,
+                 substeps: int, observe=None) -> dict:
+    """The closed loop shared by every method.
+
+    ``policy(t, state, tracker, dyn)`` returns (n, 3) commands for the (n, 9) true states; ``observe(state,
+    action)``, if given, is told every new state and the action that led to it (the initial state with
+    ``action=None``).  Every argument lists one entry per episode.
+    """
     n = len(instances)
     dyn = Dynamics(list(boats), params, flows, dt, substeps)
     tracker = Tracker(instances)
-    ctrl = LOSController(method, boats, dt)
     state = np.zeros((n, STATE_DIM))
     state[:, :3] = np.stack([t.start for t in instances])
     T = int(tracker.limit.max())
@@ -29,14 +33,16 @@ def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskI
     actions = np.zeros((n, T, 3))
     poses[:, 0] = state[:, :3]
     energy = np.zeros(n)
+    if observe is not None:
+        observe(state, None)
     for t in range(T):
         live = ~tracker.done
         if not live.any():
             break
-        flow = dyn.flow.velocity(state[dyn.order, :2])[dyn.inverse] if method == "oracle_los" else None
-        a = ctrl.act(state[:, :3], tracker.segment_start(), tracker.goal(), flow)
-        a = np.where(live[:, None], a, 0.0)
+        a = np.where(live[:, None], policy(t, state, tracker, dyn), 0.0)
         state = np.where(live[:, None], dyn.step(state, a), state)
+        if observe is not None:
+            observe(state, a)
         energy += (a * a).sum(axis=1)
         actions[:, t] = a
         poses[live, t + 1] = state[live, :3]
@@ -51,11 +57,37 @@ def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskI
     }
 
 
+def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskInstance], dt: float,
+            substeps: int) -> dict:
+    """Episodes of one LOS method."""
+    ctrl = LOSController(method, boats, dt)
+
+    def policy(t, state, tracker, dyn):
+        flow = dyn.flow.velocity(state[dyn.order, :2])[dyn.inverse] if method == "oracle_los" else None
+        return ctrl.act(state[:, :3], tracker.segment_start(), tracker.goal(), flow)
+
+    return run_episodes(policy, boats, params, flows, instances, dt, substeps)
+
+
+def run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every=1) -> dict:
+    """Episodes driven by the sampling planner over ``predictor`` (replanning every ``replan_every`` steps)."""
+    plan = {}
+
+    def policy(t, state, tracker, dyn):
+        k = t % replan_every
+        if k == 0:
+            if "mean" in plan:
+                planner.shift(replan_every)
+            plan["mean"] = planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals)
+        return plan["mean"][:, k]
+
+    return run_episodes(policy, boats, params, flows, instances, dt, substeps, observe=predictor.observe)
+
+
 class OraclePredictor:
     """The true simulator as the planner's model: a privileged oracle, for tests of planner and cost only."""
 
     def __init__(self, boats, params, flows, dt, substeps, candidates):
-        self.n_cand = candidates
         rep = lambda xs: [x for x in xs for _ in range(candidates)]
         self.dyn = Dynamics(rep(list(boats)), np.repeat(params, candidates, axis=0), rep(list(flows)), dt, substeps)
         self.state = None
@@ -65,48 +97,7 @@ class OraclePredictor:
 
     def __call__(self, cand):
         E, N, Hp, _ = cand.shape
-        s0 = np.repeat(self.state, N, axis=0)
-        traj = self.dyn.rollout(s0, cand.reshape(E * N, Hp, 3))
+        traj = self.dyn.rollout(np.repeat(self.state, N, axis=0), cand.reshape(E * N, Hp, 3))
         poses = np.stack([traj[..., 0] / WORKSPACE, traj[..., 1] / WORKSPACE, np.cos(traj[..., 2]),
                           np.sin(traj[..., 2])], axis=-1)
         return poses.reshape(E, N, Hp + 1, 4)
-
-
-def run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every=1) -> dict:
-    """Episodes driven by the sampling planner over ``predictor``; the same record as ``run_los``."""
-    n = len(instances)
-    dyn = Dynamics(list(boats), params, flows, dt, substeps)
-    tracker = Tracker(instances)
-    state = np.zeros((n, STATE_DIM))
-    state[:, :3] = np.stack([t.start for t in instances])
-    T = int(tracker.limit.max())
-    poses = np.full((n, T + 1, 3), np.nan)
-    actions = np.zeros((n, T, 3))
-    poses[:, 0] = state[:, :3]
-    energy = np.zeros(n)
-    plan = None
-    predictor.observe(state)
-    for t in range(T):
-        live = ~tracker.done
-        if not live.any():
-            break
-        k = t % replan_every
-        if k == 0:
-            if plan is not None:
-                planner.shift(replan_every)
-            plan = planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals)
-        a = np.where(live[:, None], plan[:, k], 0.0)
-        state = np.where(live[:, None], dyn.step(state, a), state)
-        predictor.observe(state, a)
-        energy += (a * a).sum(axis=1)
-        actions[:, t] = a
-        poses[live, t + 1] = state[live, :3]
-        tracker.update(state[:, :2])
-    return {
-        "success": tracker.success.copy(),
-        "final_distance": tracker.terminal_distance(state[:, :2]),
-        "energy": energy,
-        "steps": tracker.steps.copy(),
-        "poses": poses,
-        "actions": actions,
-    }
