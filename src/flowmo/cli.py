@@ -33,6 +33,18 @@ def _config(args, sections, partial=()) -> dict:
     raise ConfigError("no config: give --config-json or --configfile (e.g. --configfile config/config.yaml)")
 
 
+def _log(message: str) -> None:
+    print(message, flush=True)
+
+
+def _model_config(args, sections, model: str) -> dict:
+    """Sections for a job about one model: ``models`` may hold only that model's architecture."""
+    cfg = _config(args, sections, partial=("models",))
+    if model not in cfg["models"]:
+        raise ConfigError(f"missing config key models.{model}")
+    return cfg
+
+
 def _add_config_args(p):
     p.add_argument("--threads", type=int, default=None,
                    help="torch threads (the rule's `threads`; default: torch's own choice)")
@@ -45,16 +57,14 @@ def cmd_generate_dataset(args) -> None:
     from flowmo.data import generate_dataset
 
     cfg = _config(args, ("seed", "sim", "data"))
-    generate_dataset(cfg, args.split, args.out, log=lambda m: print(m, flush=True))
+    generate_dataset(cfg, args.split, args.out, log=_log)
 
 
 def cmd_train(args) -> None:
     from flowmo.train import train
 
-    cfg = _config(args, ("seed", "render", "windows", "models", "train"), partial=("models",))
-    if args.model not in cfg["models"]:
-        raise ConfigError(f"missing config key models.{args.model}")
-    train(args.model, cfg, args.data, args.out, args.metrics, args.checkpoints, log=lambda m: print(m, flush=True))
+    cfg = _model_config(args, ("seed", "render", "windows", "models", "train"), args.model)
+    train(args.model, cfg, args.data, args.out, args.metrics, args.checkpoints, log=_log)
 
 
 def cmd_params(args) -> None:
@@ -77,8 +87,8 @@ EVAL_SECTIONS = ("seed", "render", "windows", "models", "train", "eval")
 def cmd_evaluate(args) -> None:
     from flowmo.evaluate import evaluate_model
 
-    cfg = _config(args, EVAL_SECTIONS, partial=("models",))
-    evaluate_model(args.model, cfg, args.checkpoint, args.data, args.out, log=lambda m: print(m, flush=True))
+    cfg = _model_config(args, EVAL_SECTIONS, args.model)
+    evaluate_model(args.model, cfg, args.checkpoint, args.data, args.out, log=_log)
 
 
 def cmd_gather_prediction(args) -> None:
@@ -90,18 +100,17 @@ def cmd_gather_prediction(args) -> None:
 def cmd_ablation(args) -> None:
     from flowmo.evaluate import ablation
 
-    cfg = _config(args, EVAL_SECTIONS, partial=("models",))
-    ablation(cfg, args.checkpoint, args.data, args.out, log=lambda m: print(m, flush=True))
+    cfg = _model_config(args, EVAL_SECTIONS, "flowmo")
+    ablation(cfg, args.checkpoint, args.data, args.out, log=_log)
 
 
 def cmd_probes(args) -> None:
     from flowmo.probes import run_probes
 
-    cfg = _config(args, EVAL_SECTIONS)
-    paths = dict(zip(args.models, args.checkpoints))
     if len(args.models) != len(args.checkpoints):
         raise ConfigError("give one --checkpoints file per --models name")
-    run_probes(cfg, paths, args.data, args.out, log=lambda m: print(m, flush=True))
+    cfg = _config(args, EVAL_SECTIONS)
+    run_probes(cfg, dict(zip(args.models, args.checkpoints)), args.data, args.out, log=_log)
 
 
 def cmd_inspect_dataset(args) -> None:

@@ -82,33 +82,40 @@ def bootstrap(values: np.ndarray, episodes: np.ndarray, n_boot: int, seed: int, 
     return values.mean(axis=0), lo, hi
 
 
+def _cat(parts):
+    if isinstance(parts[0], tuple):
+        return tuple(torch.cat(p) for p in zip(*parts))
+    return torch.cat(parts)
+
+
 def encode_all(model, batcher, windows, chunk: int):
-    """Latent states of all windows, chunk by chunk (each chunk renders its distinct frames once)."""
-    states = []
+    """Latent states, future actions and targets (float64 numpy) of all windows, assembled once.
+
+    Chunk by chunk; each chunk renders its distinct frames once.
+    """
+    states, futs, targets = [], [], []
     with torch.no_grad():
         for i in range(0, len(windows), chunk):
             b = batcher.batch(windows[i:i + chunk], model.offsets)
             states.append(model.encode(b["frames"], b["index"], b["hist_actions"]))
-    if isinstance(states[0], tuple):
-        return tuple(torch.cat(parts) for parts in zip(*states))
-    return torch.cat(states)
+            futs.append(b["fut_actions"])
+            targets.append(b["target"].double().cpu().numpy())
+    return _cat(states), torch.cat(futs), np.concatenate(targets)
 
 
-def rollout_all(model, batcher, windows, state, chunk: int, context="inferred", perm=None):
-    """Predicted poses (N, H+1, 4) and targets (N, H+1, 4) as float64 numpy arrays."""
-    preds, targets = [], []
+def rollout_all(model, state, fut_actions, chunk: int, context="inferred", perm=None) -> np.ndarray:
+    """Predicted poses (N, H+1, 4) as float64 numpy, chunk by chunk."""
     if context == "shuffled":
         z, c = state
         state, context = (z, c[torch.as_tensor(perm)]), "inferred"  # the whole set's derangement
+    preds = []
     with torch.no_grad():
-        for i in range(0, len(windows), chunk):
-            b = batcher.batch(windows[i:i + chunk], ())
+        for i in range(0, len(fut_actions), chunk):
             sl = slice(i, i + chunk)
             part = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
-            pred, _ = model.rollout(part, b["fut_actions"], context=context)
+            pred, _ = model.rollout(part, fut_actions[sl], context=context)
             preds.append(pred.double().cpu().numpy())
-            targets.append(b["target"].double().cpu().numpy())
-    return np.concatenate(preds), np.concatenate(targets)
+    return np.concatenate(preds)
 
 
 def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[str]:
@@ -133,7 +140,8 @@ def evaluate_model(name: str, cfg: dict, model_path, test_dir, out_csv, device=N
     ds, batcher, windows, dev = _setup(cfg, test_dir, device)
     model, _ = load_model(model_path, expect_model=name, cfg=cfg, device=dev)
     chunk = int(cfg["eval"]["batch"])
-    pred, target = rollout_all(model, batcher, windows, encode_all(model, batcher, windows, chunk), chunk)
+    state, fut, target = encode_all(model, batcher, windows, chunk)
+    pred = rollout_all(model, state, fut, chunk)
     rows = ["model,h,metric,mean,lo,hi", *metric_rows(name, pred, target, windows[:, 0], cfg, name)]
     atomic_write_text(out_csv, "\n".join(rows) + "\n")
     log(f"{name}: {len(windows)} test windows from {len(np.unique(windows[:, 0]))} episodes; "
@@ -146,11 +154,11 @@ def ablation(cfg: dict, model_path, test_dir, out_csv, device=None, log=print) -
     ds, batcher, windows, dev = _setup(cfg, test_dir, device)
     model, _ = load_model(model_path, expect_model="flowmo", cfg=cfg, device=dev)
     chunk = int(cfg["eval"]["batch"])
-    state = encode_all(model, batcher, windows, chunk)
+    state, fut, target = encode_all(model, batcher, windows, chunk)
     perm = derangement(len(windows), cfg["seed"])
     rows = ["context,h,metric,mean,lo,hi"]
     for context in ("inferred", "zero", "shuffled"):
-        pred, target = rollout_all(model, batcher, windows, state, chunk, context, perm)
+        pred = rollout_all(model, state, fut, chunk, context, perm)
         new = metric_rows(context, pred, target, windows[:, 0], cfg, "ablation")
         rows += new
         log(f"context {context}: " + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(new))))

@@ -80,7 +80,7 @@ def run_probes(cfg: dict, model_paths: dict, test_dir, out_csv, device=None, log
     rows = ["model,features,target,r2,n_fit,n_score"]
     for name, path in model_paths.items():
         model, _ = load_model(path, expect_model=name, cfg=cfg, device=dev)
-        state = encode_all(model, batcher, windows, int(cfg["eval"]["batch"]))
+        state = encode_all(model, batcher, windows, int(cfg["eval"]["batch"]))[0]
         for fname, x in features(name, state).items():
             for tname in TARGETS:
                 y = targets[tname]

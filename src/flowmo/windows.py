@@ -78,9 +78,7 @@ class WindowBatcher:
         uniq, inverse = np.unique(key, return_inverse=True)
         u_ep, u_t = uniq // (self.steps + 1), uniq % (self.steps + 1)
         poses = self.states[u_ep, u_t, :3]
-        if len(poses) == 0:  # actions and targets only
-            frames = torch.zeros((0, self.size, self.size, 3), dtype=torch.uint8, device=self.device)
-        elif self.device.type == "cpu":
+        if self.device.type == "cpu":
             frames = torch.from_numpy(render(poses, self.boat[u_ep], self.size))
         else:
             frames = render(torch.as_tensor(poses, device=self.device), self.boat[u_ep], self.size)
