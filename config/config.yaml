@@ -107,18 +107,18 @@ models:                          # architectures (parameter counts match the pap
   lewm:
     embed: 256
     latent: 128
-    predictor_hidden: 360        # predictor MLP [z, a] -> 360 x 3 -> z
+    predictor_hidden: 359        # predictor MLP [z, a] -> 359 x 3 -> z
     predictor_layers: 3
   rssm:
     embed: 128
     deter: 256                   # deterministic GRU state h
     stoch: 32                    # stochastic latent s (diagonal Gaussian)
-    hidden: 268                  # prior and posterior MLP width
+    hidden: 266                  # prior and posterior MLP width
     free_nats: 1.0               # KL clamped below at 1 nat per step (free bits)
   tdmpc2:
     embed: 128
     latent: 128                  # SimNorm latent, 16 groups of 8
-    hidden: 268                  # fusion and dynamics MLP width
+    hidden: 266                  # fusion and dynamics MLP width
     simnorm_group: 8
 
 train:
@@ -143,3 +143,19 @@ eval:
   batch: 256                     # windows per inference chunk
   bootstrap: 1000                # resamples of the 95 % bootstrap interval over episodes
   probe_alphas: [-2, 5, 15]      # ridge penalties of the probes: logspace(low, high, count)
+
+plan:                            # downstream planning grid: 8 methods x 2 boats x tasks x flow families
+  episodes: 2                    # per cell, the same for every method; paper: 50
+  tasks: [reach, station_keeping, square, zigzag]
+  flows: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
+          random_fourier]
+  device: auto                   # learned cells: auto (cuda if available), cpu or cuda
+  planner:                       # the one sampling planner of the four learned methods
+    candidates: 64               # paper: 512
+    horizon: 15                  # paper: 45
+    iterations: 2                # paper: 4
+    elites: 8                    # paper: 64
+    init_std: 0.6
+    min_std: 0.05
+    effort_weight: 0.01          # weight of sum ||a||^2 against the route's distance still to go [m]
+    replan_every: 10             # executed steps per decision; paper: 1 (see paper/PROTOCOL.md)

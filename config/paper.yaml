@@ -18,3 +18,12 @@ train:
 
 eval:
   windows: 16384
+
+plan:
+  episodes: 50                   # 8 methods x 2 boats x 4 tasks x 10 families = 640 cells x 50 episodes
+  planner:
+    candidates: 512
+    horizon: 45
+    iterations: 4
+    elites: 64
+    replan_every: 1              # receding horizon: replan before every executed action

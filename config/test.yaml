@@ -23,3 +23,14 @@ eval:
   windows: 96
   batch: 32
   bootstrap: 50
+
+plan:                            # 8 methods x 2 boats x 1 task x 2 families = 32 cells of 1 episode
+  episodes: 1
+  tasks: [reach]
+  flows: [none, uniform]
+  planner:
+    candidates: 8
+    horizon: 5
+    iterations: 1
+    elites: 2
+    replan_every: 5

@@ -160,3 +160,151 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
     res = run_planned(ModelPredictor(model, ["triangle"], cfg["render"]["size"]), planner, ["triangle"], params,
                       [Flow("none", {})], inst, 0.1, 2, replan_every=10)
     assert res["steps"][0] > 0 and np.isfinite(res["final_distance"][0])
+
+
+# ---- cells of the planning grid ---------------------------------------------------------------------------
+
+def _plan_cfg(**planner):
+    from flowmo.config import REPO_ROOT, load
+
+    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg["plan"]["episodes"] = 3
+    cfg["plan"]["planner"].update(planner)
+    return cfg
+
+
+def test_cell_episodes_are_the_same_for_every_method_and_prefix_stable():
+    from flowmo.plan.cell import cell_episodes
+
+    cfg = _plan_cfg()
+    a_inst, a_par, a_flow = cell_episodes(cfg, "twin", "square", "vortex", 3)
+    b_inst, b_par, b_flow = cell_episodes(cfg, "twin", "square", "vortex", 5)
+    assert np.array_equal(a_par, b_par[:3])
+    for x, y, fx, fy in zip(a_inst, b_inst, a_flow, b_flow):
+        assert np.array_equal(x.goals, y.goals) and np.array_equal(x.start, y.start)
+        assert all(np.array_equal(fx.params[k], fy.params[k]) for k in fx.params)
+    other, _, _ = cell_episodes(cfg, "twin", "square", "shear", 3)
+    assert not np.array_equal(other[0].start, a_inst[0].start), "another cell, other episodes"
+    from flowmo.plan.cell import run_cell
+
+    r1 = run_cell(cfg, "pid_los", "twin", "square", "vortex", log=lambda m: None)
+    r2 = run_cell(cfg, "oracle_los", "twin", "square", "vortex", log=lambda m: None)
+    assert np.array_equal(r1["poses"][:, 0], r2["poses"][:, 0])
+    assert not np.array_equal(r1["actions"], r2["actions"])
+
+
+def test_los_cell_rerun_is_byte_identical_and_never_imports_torch(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from flowmo.config import sections_json
+
+    cfg = _plan_cfg()
+    args = ["plan-cell", "--method", "estimator_los", "--boat", "triangle", "--task", "zigzag", "--flow",
+            "shear", "--config-json", sections_json(dict(cfg, plan={"episodes": 2}), "seed", "sim", "plan")]
+    code = ("import sys; from flowmo.cli import main; rc = main(sys.argv[1:]); "
+            "assert 'torch' not in sys.modules, 'a LOS cell imported torch'; sys.exit(rc)")
+    outs = []
+    for k in range(2):
+        out = [f"--out={tmp_path}/{k}.csv", f"--trajectories={tmp_path}/{k}.npz"]
+        proc = subprocess.run([sys.executable, "-c", code, *args, *out], capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        outs.append(((tmp_path / f"{k}.csv").read_bytes(), (tmp_path / f"{k}.npz").read_bytes()))
+    assert outs[0] == outs[1]
+    rows = outs[0][0].decode().splitlines()
+    assert rows[0] == "method,boat,task,flow,episode,success,final_distance,energy,steps" and len(rows) == 3
+    assert json.loads(args[-1])["plan"] == {"episodes": 2}
+
+
+def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):
+    from flowmo.plan.cell import load_trajectories, write_cell
+
+    cfg, data, root = tiny_models
+    cfg = dict(cfg, plan=dict(cfg["plan"], episodes=2))
+    outs = []
+    for k in range(2):
+        res = write_cell(cfg, "flowmo", "twin", "reach", "uniform", tmp_path / f"{k}.csv", tmp_path / f"{k}.npz",
+                         checkpoint=root / "flowmo.pt", log=lambda m: None)
+        outs.append(((tmp_path / f"{k}.csv").read_bytes(), (tmp_path / f"{k}.npz").read_bytes()))
+    assert outs[0] == outs[1]
+    tr = load_trajectories(tmp_path / "0.npz")
+    assert tr["poses"].shape == (2, 301, 3) and np.array_equal(tr["steps"], res["steps"])
+    assert np.all(tr["actions"][..., 2] == 0.0), "the twin's third command is held at 0"
+    assert np.all(np.abs(tr["actions"]) <= 1.0)
+    n = res["steps"]
+    assert all(np.isfinite(tr["poses"][i, : n[i] + 1]).all() and np.isnan(tr["poses"][i, n[i] + 1:]).all()
+               for i in range(2))
+
+
+def test_cells_refuse_bad_requests(tmp_path):
+    from flowmo.plan.cell import PlanError, load_trajectories, run_cell
+
+    cfg = _plan_cfg()
+    with pytest.raises(PlanError, match="unknown method"):
+        run_cell(cfg, "mpc", "twin", "reach", "none")
+    with pytest.raises(PlanError, match="unknown flow family"):
+        run_cell(cfg, "pid_los", "twin", "reach", "tidal")
+    with pytest.raises(PlanError, match="needs its trained model"):
+        run_cell(cfg, "flowmo", "twin", "reach", "none")
+    with pytest.raises(PlanError, match="takes no model checkpoint"):
+        run_cell(cfg, "pid_los", "twin", "reach", "none", checkpoint="x.pt")
+    (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 not really")
+    with pytest.raises(PlanError, match="not a readable trajectories file"):
+        load_trajectories(tmp_path / "bad.npz")
+
+
+def test_planner_config_is_checked():
+    from flowmo.config import ConfigError, validate
+
+    cfg = _plan_cfg(elites=9)
+    with pytest.raises(ConfigError, match="plan.planner.elites"):
+        validate(cfg)
+    cfg = _plan_cfg(replan_every=6)
+    with pytest.raises(ConfigError, match="plan.planner.replan_every"):
+        validate(cfg)
+    cfg = _plan_cfg()
+    cfg["plan"]["tasks"] = ["reach", "slalom"]
+    with pytest.raises(ConfigError, match="plan.tasks"):
+        validate(cfg)
+
+
+def _cell_file(path, method, boat, task, flow, outcomes):
+    lines = ["method,boat,task,flow,episode,success,final_distance,energy,steps"]
+    for i, (ok, dist, energy, steps) in enumerate(outcomes):
+        lines.append(f"{method},{boat},{task},{flow},{i},{ok},{dist},{energy},{steps}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_summary_holds_the_papers_quantities(tmp_path):
+    import csv
+
+    from flowmo.plan.cell import PlanError, summarize
+
+    files = [
+        _cell_file(tmp_path / "a.csv", "flowmo", "twin", "reach", "none", [(1, 0.5, 10, 100), (0, 3.0, 50, 300)]),
+        _cell_file(tmp_path / "b.csv", "flowmo", "twin", "square", "none", [(1, 0.4, 30, 200), (1, 0.6, 20, 400)]),
+        _cell_file(tmp_path / "c.csv", "flowmo", "twin", "reach", "vortex", [(0, 2.0, 40, 300), (0, 4.0, 40, 300)]),
+        _cell_file(tmp_path / "d.csv", "pid_los", "twin", "reach", "none", [(1, 0.1, 5, 50), (1, 0.2, 7, 70)]),
+    ]
+    summarize(files, tmp_path / "summary.csv")
+    rows = {(r["method"], r["boat"], r["task"], r["flow"]): r
+            for r in csv.DictReader(open(tmp_path / "summary.csv"))}
+    top = rows[("flowmo", "twin", "all", "all")]
+    assert top["episodes"] == "6" and top["successes"] == "3" and float(top["success_pct"]) == 50.0
+    assert float(top["final_distance"]) == pytest.approx(np.mean([0.5, 3.0, 0.4, 0.6, 2.0, 4.0]))
+    assert float(top["energy"]) == pytest.approx(20.0), "energy over successful episodes only"
+    assert float(top["steps"]) == pytest.approx(700 / 3, abs=0.005)
+    assert float(rows[("flowmo", "twin", "all", "vortex")]["failure_pct"]) == 100.0
+    assert rows[("flowmo", "twin", "all", "vortex")]["energy"] == "", "no successes: no energy"
+    assert float(rows[("flowmo", "twin", "all", "none")]["failure_pct"]) == 25.0
+    assert float(rows[("flowmo", "twin", "reach", "all")]["success_pct"]) == 25.0
+    assert float(rows[("pid_los", "twin", "all", "all")]["success_pct"]) == 100.0
+    order = [k[0] for k in rows]
+    assert order.index("pid_los") > order.index("flowmo"), "learned planners first, as in the paper"
+    (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(PlanError, match="not a planning cell CSV"):
+        summarize([*files, tmp_path / "junk.csv"], tmp_path / "s2.csv")
+    with pytest.raises(PlanError, match="appears twice"):
+        summarize([*files, files[0]], tmp_path / "s3.csv")

@@ -47,33 +47,61 @@ def test_workflow_output_equals_the_command_run_by_hand(workdir, tmp_path):
     assert files(by_hand) == files(wf)
 
 
-def planned(workdir, profile):
-    """Rule names of the jobs a dry run would execute (from its job-stats table)."""
+def planned(workdir, profile) -> dict:
+    """{rule name: job count} of the jobs a dry run would execute (from its job-stats table)."""
     out = snakemake(workdir, "-n", "all", "--configfile", str(profile)).stdout
     if "Nothing to be done" in out:
-        return set()
+        return {}
     table = out.split("Job stats:")[1].split("\n\n")[0].splitlines()[3:]
-    return {line.split()[0] for line in table if line.strip() and not line.startswith("total")}
+    rows = [line.split() for line in table if line.strip() and not line.startswith("total")]
+    return {r[0]: int(r[1]) for r in rows}
 
 
 def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(workdir, tmp_path):
-    assert planned(workdir, TEST_PROFILE) == set()
+    assert planned(workdir, TEST_PROFILE) == {}
     base = TEST_PROFILE.read_text()
+    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    cells_per_method = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
     render = tmp_path / "render.yaml"
     render.write_text(base.replace("size: 32", "size: 48"))
-    evaluation = {"gather_prediction", "ablation", "probes"}
+    # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims)
+    reports = {"paper_numbers", "claims"}
+    evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
+        | reports
+    planning = {"summarize_plan", "tab_planning", "fig_failure_by_flow", "fig_prediction_success"} | reports
     every_model = {f"{verb}_{m}" for verb in ("train", "evaluate") for m in MODELS}
-    assert planned(workdir, render) == {"all"} | every_model | evaluation, "images change: models retrain"
+    got = planned(workdir, render)
+    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts"} | every_model | evaluation | planning, \
+        "images change: models retrain, learned cells replan, LOS cells stay"
+    assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
     arch = tmp_path / "arch.yaml"
     arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
-    assert planned(workdir, arch) == {"all", "train_lewm", "count_params", "evaluate_lewm", "gather_prediction",
-                                      "probes"}, "one model's architecture: that model and what reads it"
+    got = planned(workdir, arch)
+    assert set(got) == {"all", "train_lewm", "count_params", "evaluate_lewm", "gather_prediction", "probes",
+                        "plan_cell_learned", "tab_params", "tab_probes", "fig_prediction_success"} | planning, \
+        "one model's architecture: that model and what reads it (not FlowMo-WM's ablation or architecture figure)"
+    assert got["plan_cell_learned"] == cells_per_method, "only that model's cells"
     style = tmp_path / "eval.yaml"
     style.write_text(base.replace("bootstrap: 50", "bootstrap: 60"))
-    assert planned(workdir, style) == {"all"} | {f"evaluate_{m}" for m in MODELS} | evaluation
+    assert set(planned(workdir, style)) == {"all"} | {f"evaluate_{m}" for m in MODELS} | evaluation
+    planner = tmp_path / "planner.yaml"
+    planner.write_text(base.replace("candidates: 8", "candidates: 12"))
+    got = planned(workdir, planner)
+    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts"} | planning, \
+        "a planner setting reruns the learned cells and what reads them only"
+    assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
+    episodes = tmp_path / "episodes.yaml"
+    episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
+    got = planned(workdir, episodes)
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning
+    assert got["plan_cell_learned"] == got["plan_cell_los"] == 4 * cells_per_method
+    wider = tmp_path / "wider.yaml"
+    wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
+    got = planned(workdir, wider)
+    assert got["plan_cell_learned"] == got["plan_cell_los"] == 8, "widening the grid adds its new cells, reruns none"
     seed = tmp_path / "seed.yaml"
     seed.write_text(base + "\nseed: 7\n")
-    assert {"generate_dataset", "train_flowmo"} <= planned(workdir, seed)
+    assert {"generate_dataset", "train_flowmo", "plan_cell_los"} <= set(planned(workdir, seed))
 
 
 def test_evaluation_outputs(workdir):
@@ -86,6 +114,60 @@ def test_evaluation_outputs(workdir):
     assert {r.split(",")[0] for r in ev.joinpath("ablation.csv").read_text().splitlines()[1:]} == {
         "inferred", "zero", "shuffled"}
     assert ev.joinpath("probes.csv").read_text().startswith("model,features,target,r2,n_fit,n_score")
+
+
+def test_planning_grid_outputs(workdir):
+    from flowmo.names import METHODS
+    from flowmo.plan.cell import load_trajectories
+
+    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    plan = workdir / "results" / "plan"
+    starts = {}
+    for m in METHODS:
+        for boat in ("twin", "triangle"):
+            for task in cfg["plan"]["tasks"]:
+                for flow in cfg["plan"]["flows"]:
+                    rows = (plan / m / boat / task / f"{flow}.csv").read_text().splitlines()
+                    assert len(rows) == 1 + cfg["plan"]["episodes"]
+                    tr = load_trajectories(plan / m / boat / task / f"{flow}.trajectories.npz")
+                    starts.setdefault((boat, task, flow), []).append(tr["poses"][:, 0])
+                    assert (workdir / "results" / "benchmarks" / "plan" / m / boat / task / f"{flow}.tsv").exists()
+    for key, s in starts.items():
+        assert all((x == s[0]).all() for x in s), f"{key}: every method meets the same episodes"
+    log = (workdir / "results" / "logs" / "plan" / "flowmo" / "twin" / "reach" / "none.log").read_text()
+    assert "replanning every" in log, "the learned cell ran the sampling planner"
+    summary = plan.joinpath("summary.csv").read_text().splitlines()
+    assert summary[0] == "method,boat,task,flow,episodes,successes,success_pct,failure_pct,final_distance,energy,steps"
+    assert sum(r.split(",")[0] == "flowmo" and r.split(",")[2:4] == ["all", "all"] for r in summary) == 2
+
+
+def test_tables_figures_numbers_and_claims(workdir):
+    import os
+
+    names = ("prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture")
+    for name in names:
+        assert (workdir / "figures" / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
+        assert (workdir / "figures" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    for table in ("planning", "ablation", "probes", "params"):
+        assert (workdir / "results" / "tables" / f"{table}.tex").read_text().startswith("\\begin{tabular}")
+    numbers = (workdir / "paper" / "generated" / "numbers.tex").read_text()
+    assert "\\newcommand{\\PosTwentyFlowmo}" in numbers and "\\newcommand{\\PlanFlowmoSuccesses}" in numbers
+    claims = (workdir / "results" / "claims.md").read_text()
+    assert claims.startswith("# Claims check: ")
+    # rebuilding a figure from the same results gives the same bytes; its module is an input
+    before = {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in ("failure_by_flow", "architecture")}
+    snakemake(workdir, "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile", str(TEST_PROFILE),
+              "--forcerun", "fig_failure_by_flow", "fig_architecture")
+    assert before == {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in before}
+    module = REPO_ROOT / "src" / "flowmo" / "figures" / "failure_by_flow.py"
+    text, st = module.read_bytes(), module.stat()
+    try:  # an edit of the figure's code (snakemake compares checksums, so a touch alone is not an edit)
+        module.write_bytes(text + b"\n# edited\n")
+        assert planned(workdir, TEST_PROFILE) == {"all": 1, "fig_failure_by_flow": 1}, \
+            "editing one figure's module rebuilds that figure only"
+    finally:
+        module.write_bytes(text)
+        os.utime(module, (st.st_atime, st.st_mtime))
 
 
 def test_models_and_parameter_table(workdir):

@@ -15,7 +15,8 @@ import json
 import sys
 
 from flowmo.config import ConfigError, load, validate
-from flowmo.models import MODELS
+from flowmo.errors import FlowmoError
+from flowmo.names import METHODS, MODELS
 
 
 def _config(args, sections, partial=()) -> dict:
@@ -31,6 +32,14 @@ def _config(args, sections, partial=()) -> dict:
         cfg = load(args.configfile)
         return {s: cfg[s] for s in sections}
     raise ConfigError("no config: give --config-json or --configfile (e.g. --configfile config/config.yaml)")
+
+
+def _torch_threads(args) -> None:
+    """Torch threads follow the rule's ``threads``; called by the verbs that use torch (and only those)."""
+    if getattr(args, "threads", None):
+        import torch
+
+        torch.set_num_threads(args.threads)
 
 
 def _log(message: str) -> None:
@@ -61,6 +70,7 @@ def cmd_generate_dataset(args) -> None:
 
 
 def cmd_train(args) -> None:
+    _torch_threads(args)
     from flowmo.train import train
 
     cfg = _model_config(args, ("seed", "render", "windows", "models", "train"), args.model)
@@ -68,6 +78,7 @@ def cmd_train(args) -> None:
 
 
 def cmd_params(args) -> None:
+    _torch_threads(args)
     from flowmo.io import atomic_write_text
     from flowmo.models import LABELS, PAPER_PARAMS, build, n_params
     from flowmo.train import model_section
@@ -85,6 +96,7 @@ EVAL_SECTIONS = ("seed", "render", "windows", "models", "train", "eval")
 
 
 def cmd_evaluate(args) -> None:
+    _torch_threads(args)
     from flowmo.evaluate import evaluate_model
 
     cfg = _model_config(args, EVAL_SECTIONS, args.model)
@@ -98,6 +110,7 @@ def cmd_gather_prediction(args) -> None:
 
 
 def cmd_ablation(args) -> None:
+    _torch_threads(args)
     from flowmo.evaluate import ablation
 
     cfg = _model_config(args, EVAL_SECTIONS, "flowmo")
@@ -105,12 +118,90 @@ def cmd_ablation(args) -> None:
 
 
 def cmd_probes(args) -> None:
+    _torch_threads(args)
     from flowmo.probes import run_probes
 
     if len(args.models) != len(args.checkpoints):
         raise ConfigError("give one --checkpoints file per --models name")
     cfg = _config(args, EVAL_SECTIONS)
     run_probes(cfg, dict(zip(args.models, args.checkpoints)), args.data, args.out, log=_log)
+
+
+PLAN_SECTIONS = ("seed", "sim", "render", "plan")
+
+
+def cmd_plan_cell(args) -> None:
+    from flowmo.plan.cell import write_cell
+
+    learned = args.method in MODELS
+    cfg = _config(args, PLAN_SECTIONS if learned else ("seed", "sim", "plan"), partial=("plan",))
+    if learned:
+        _torch_threads(args)
+    write_cell(cfg, args.method, args.boat, args.task, args.flow, args.out, args.trajectories,
+               checkpoint=args.checkpoint, log=_log)
+
+
+def cmd_summarize_plan(args) -> None:
+    from flowmo.plan.cell import summarize
+
+    print(summarize(args.inputs, args.out), end="", flush=True)
+
+
+#: The table and figure modules of flowmo.figures that ``flowmo figure NAME`` builds, with the config
+#: sections each needs (most read results files only).
+FIGURES = {
+    "planning_table": (), "ablation_table": (), "probe_table": (), "params_table": (),
+    "prediction_success": (), "failure_by_flow": (), "qualitative_rollouts": ("seed", "sim", "plan"),
+    "experimental_setup": ("seed", "sim"), "architecture": ("models",),
+}
+
+
+def _pairs(items, what) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key or not value:
+            raise ConfigError(f"{what} {item!r} is not KEY=PATH")
+        out[key] = value
+    return out
+
+
+def cmd_figure(args) -> None:
+    import importlib
+
+    ins, outs = _pairs(args.inputs, "--in"), _pairs(args.outputs, "--out")
+    sections = FIGURES[args.name]
+    kwargs = {**ins, **outs}
+    if sections:
+        kwargs["cfg"] = _config(args, sections, partial=("plan", "models"))
+    if args.name == "qualitative_rollouts":
+        kwargs = {"trajectories": {tuple(k.split("/")): v for k, v in ins.items()}, **outs, "cfg": kwargs["cfg"]}
+    elif args.name == "architecture":
+        _torch_threads(args)
+    module = importlib.import_module(f"flowmo.figures.{args.name}")
+    try:
+        module.build(**kwargs)
+    except TypeError as e:
+        raise ConfigError(f"figure {args.name}: {e}") from None
+    print(f"{args.name}: wrote {', '.join(outs.values())}", flush=True)
+
+
+def cmd_paper_numbers(args) -> None:
+    from flowmo.figures.numbers import write_numbers
+
+    write_numbers(args.out, **_pairs(args.inputs, "--in"))
+
+
+def cmd_claims(args) -> None:
+    from flowmo.figures.claims import write_claims
+
+    print(write_claims(args.csv, args.md, **_pairs(args.inputs, "--in")), flush=True)
+
+
+def cmd_build_paper(args) -> None:
+    from flowmo.paper import build_paper
+
+    build_paper(args.tex, args.out)
 
 
 def cmd_inspect_dataset(args) -> None:
@@ -182,21 +273,53 @@ def main(argv=None) -> int:
     _add_config_args(p)
     p.set_defaults(fn=cmd_probes)
 
+    p = sub.add_parser("plan-cell", help="one planning-grid cell: a method's episodes for (boat, task, flow family)")
+    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--boat", required=True)
+    p.add_argument("--task", required=True)
+    p.add_argument("--flow", required=True, help="flow family")
+    p.add_argument("--checkpoint", help="trained model file (learned methods only)")
+    p.add_argument("--out", required=True, help="per-episode CSV")
+    p.add_argument("--trajectories", required=True, help="trajectories file (.npz)")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_plan_cell)
+
+    p = sub.add_parser("summarize-plan", help="the planning grid's cell CSVs into the summary CSV")
+    p.add_argument("inputs", nargs="+")
+    p.add_argument("--out", required=True)
+    p.set_defaults(fn=cmd_summarize_plan)
+
+    p = sub.add_parser("figure", help="one table or figure of the paper from results files")
+    p.add_argument("name", choices=sorted(FIGURES))
+    p.add_argument("--in", dest="inputs", action="append", default=[], help="KEY=PATH of an input (repeat)")
+    p.add_argument("--out", dest="outputs", action="append", default=[], help="KEY=PATH of an output (repeat)")
+    _add_config_args(p)
+    p.set_defaults(fn=cmd_figure)
+
+    p = sub.add_parser("paper-numbers", help="every number of the paper's text as LaTeX macros")
+    p.add_argument("--in", dest="inputs", action="append", default=[], help="KEY=PATH (repeat)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(fn=cmd_paper_numbers)
+
+    p = sub.add_parser("claims", help="check each of the paper's claims against the results")
+    p.add_argument("--in", dest="inputs", action="append", default=[], help="KEY=PATH (repeat)")
+    p.add_argument("--csv", required=True)
+    p.add_argument("--md", required=True)
+    p.set_defaults(fn=cmd_claims)
+
+    p = sub.add_parser("build-paper", help="the paper's PDF with latexmk (where it is installed)")
+    p.add_argument("--tex", required=True)
+    p.add_argument("--out", required=True)
+    p.set_defaults(fn=cmd_build_paper)
+
     p = sub.add_parser("inspect-dataset", help="verify a dataset against its manifest and summarize it")
     p.add_argument("path")
     p.set_defaults(fn=cmd_inspect_dataset)
 
     args = parser.parse_args(argv)
-    if getattr(args, "threads", None):
-        import torch
-
-        torch.set_num_threads(args.threads)
-    from flowmo.data import DatasetError
-    from flowmo.train import CheckpointError, TrainingError
-
     try:
         args.fn(args)
-    except (ConfigError, DatasetError, TrainingError, CheckpointError) as e:
+    except FlowmoError as e:
         print(f"flowmo {args.verb}: error: {e}", file=sys.stderr)
         return 2
     return 0

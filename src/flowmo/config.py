@@ -20,12 +20,14 @@ from pathlib import Path
 
 import yaml
 
+from flowmo.errors import FlowmoError
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
 DEFAULT_CONFIG_PATH = REPO_ROOT / "config" / "config.yaml"
 
 
-class ConfigError(ValueError):
+class ConfigError(FlowmoError, ValueError):
     """A config that does not match the schema or is inconsistent."""
 
 
@@ -157,6 +159,17 @@ def _check_semantics(cfg: dict) -> None:
         if tc["checkpoint_every"] % tc["log_every"]:
             raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "
                               f"train.log_every ({tc['log_every']})")
+
+
+    pc = cfg.get("plan")
+    pl = pc.get("planner") if isinstance(pc, dict) else None
+    if isinstance(pl, dict) and {"elites", "candidates", "replan_every", "horizon"} <= set(pl):
+        if pl["elites"] > pl["candidates"]:
+            raise ConfigError(f"config key plan.planner.elites: {pl['elites']} elites of only {pl['candidates']} "
+                              "candidates")
+        if pl["replan_every"] > pl["horizon"]:
+            raise ConfigError(f"config key plan.planner.replan_every: {pl['replan_every']} executed steps exceed "
+                              f"the planned horizon ({pl['horizon']})")
 
 
 def sections_json(cfg: dict, *sections: str) -> str:

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flowmo.errors import FlowmoError
 from flowmo.io import atomic_dir
 from flowmo.sim import BOATS, FLOW_FAMILIES, PARAM_NAMES, STATE_NAMES
 from flowmo.sim.episodes import MODES, sample_episode, simulate
@@ -60,7 +61,7 @@ DESCRIPTIONS = {
 }
 
 
-class DatasetError(RuntimeError):
+class DatasetError(FlowmoError, RuntimeError):
     """A dataset directory that does not match its manifest."""
 
 

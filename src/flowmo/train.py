@@ -35,6 +35,7 @@ import torch
 from tqdm import tqdm
 
 from flowmo.data import load_dataset
+from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, atomic_write_text
 from flowmo.models import MODELS, build, n_params
 from flowmo.seeding import int_seed_for, rng_for
@@ -46,11 +47,11 @@ VERSION = 1
 METRIC_FIELDS = ("step", "loss", "rollout", "current", "delta", "kl", "wall_s", "samples_per_s")
 
 
-class TrainingError(RuntimeError):
+class TrainingError(FlowmoError, RuntimeError):
     """Training cannot go on (non-finite loss, bad input)."""
 
 
-class CheckpointError(RuntimeError):
+class CheckpointError(FlowmoError, RuntimeError):
     """A checkpoint or model file that is corrupt or does not match what was asked for."""
 
 

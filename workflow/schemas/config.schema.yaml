@@ -42,7 +42,7 @@ $defs:
 
 type: object
 additionalProperties: false
-required: [seed, sim, data, render, windows, models, train, eval]
+required: [seed, sim, data, render, windows, models, train, eval, plan]
 properties:
   seed:
     description: master seed of every generator
@@ -279,3 +279,38 @@ properties:
         items: {type: number}
         minItems: 3
         maxItems: 3
+  plan:
+    description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
+    type: object
+    additionalProperties: false
+    required: [episodes, tasks, flows, device, planner]
+    properties:
+      episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
+      tasks:
+        description: "the grid's tasks (all four but in the test profile)"
+        type: array
+        items: {enum: [reach, station_keeping, square, zigzag]}
+        minItems: 1
+        uniqueItems: true
+      flows:
+        description: "the grid's flow families (all ten but in the test profile)"
+        type: array
+        items: {enum: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear,
+                       turbulent_patch, random_fourier]}
+        minItems: 1
+        uniqueItems: true
+      device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available)"}
+      planner:
+        description: the shared sampling planner (cross-entropy method) of the four learned methods
+        type: object
+        additionalProperties: false
+        required: [candidates, horizon, iterations, elites, init_std, min_std, effort_weight, replan_every]
+        properties:
+          candidates: {type: integer, minimum: 2, description: "action sequences per refinement round"}
+          horizon: {type: integer, minimum: 1, description: "planned steps"}
+          iterations: {type: integer, minimum: 1, description: "refinement rounds per decision"}
+          elites: {type: integer, minimum: 1, description: "best sequences the sampling distribution is refitted to"}
+          init_std: {type: number, exclusiveMinimum: 0, description: "initial standard deviation of every command"}
+          min_std: {type: number, minimum: 0, description: "floor of the refitted standard deviation"}
+          effort_weight: {type: number, minimum: 0, description: "weight of sum ||a||^2 in the route cost"}
+          replan_every: {type: integer, minimum: 1, description: "executed steps per decision (1: replan every step)"}

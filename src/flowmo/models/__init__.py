@@ -11,10 +11,12 @@ from flowmo.models.flowmo import FlowMoWM
 from flowmo.models.lewm import LeWM
 from flowmo.models.rssm import RSSM
 from flowmo.models.tdmpc2 import TDMPC2
+from flowmo.names import LABELS as NAMES_LABELS
+from flowmo.names import MODELS
 
-MODELS = ("flowmo", "lewm", "rssm", "tdmpc2")
 CLASSES = {"flowmo": FlowMoWM, "lewm": LeWM, "rssm": RSSM, "tdmpc2": TDMPC2}
-LABELS = {"flowmo": "FlowMo-WM", "lewm": "LeWorldModel", "rssm": "PlaNet/RSSM", "tdmpc2": "TD-MPC2"}
+LABELS = {m: NAMES_LABELS[m] for m in MODELS}
+assert tuple(CLASSES) == MODELS
 #: Parameter counts reported by the paper.
 PAPER_PARAMS = {"flowmo": 663_964, "lewm": 664_612, "rssm": 664_644, "tdmpc2": 667_780}
 

@@ -4,7 +4,8 @@ All four read the true pose (never images), vectorized over episodes, and
 share one guidance law: on the active segment from ``a`` (previous goal or
 start) to the goal ``b`` with path angle alpha and cross-track error e, the
 desired course is chi_d = alpha - atan((e + kappa e_int) / Delta) (lookahead
-Delta = 1 m); within Delta of the goal the boat aims straight at it.  The
+Delta = 1 m); within Delta of the goal, or once past the point Delta
+before it along the segment, the boat aims straight at it.  The
 surge command falls off within 1.5 m of every goal (the twin overshoots
 corners at full speed); a PD (PID) heading law
 gives the yaw command.  The twin boat turns by differential thrust and can
@@ -29,9 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from flowmo.names import LOS_METHODS
 from flowmo.sim.vehicles import MORPHOLOGIES
 
-LOS_METHODS = ("pid_los", "noflow_los", "estimator_los", "oracle_los")
 LOOKAHEAD = 1.0
 SLOW_RADIUS = 1.5
 KP, KD, KI = 1.5, 0.8, 0.05  # heading law (KI for pid_los only)
@@ -93,7 +94,11 @@ class LOSController:
             self.psi_int = np.where(new_segment, 0.0, self.psi_int)
             self.last_goal = goal.copy()
         chi = alpha - np.arctan((e + kappa * self.e_int) / LOOKAHEAD)
-        chi = np.where(dist < LOOKAHEAD, np.arctan2(d_vec[:, 1], d_vec[:, 0]), chi)
+        # aim straight at the goal near it, or once past it along the segment (LOS on the infinite line
+        # would carry the boat on beyond the goal)
+        along = (x - segment_start[:, 0]) * np.cos(alpha) + (y - segment_start[:, 1]) * np.sin(alpha)
+        direct = (dist < LOOKAHEAD) | (along > np.linalg.norm(seg, axis=1) - LOOKAHEAD)
+        chi = np.where(direct, np.arctan2(d_vec[:, 1], d_vec[:, 0]), chi)
         speed = np.clip(dist / SLOW_RADIUS, 0.15, 1.0)
 
         drift = {"estimator_los": self.current, "oracle_los": flow}.get(self.method)

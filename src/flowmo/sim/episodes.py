@@ -31,7 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from flowmo.seeding import int_seed_for, rng_for
 from flowmo.sim.dynamics import STATE_DIM, WORKSPACE, Dynamics
@@ -104,6 +103,8 @@ def _route(rng):
 
 def _ou_noise(rng, T, theta=0.15):
     """Unit-variance Ornstein-Uhlenbeck noise (T, 3): x_t = (1 - theta) x_{t-1} + sqrt(2 theta) e_t."""
+    from scipy.signal import lfilter  # scipy.signal takes 1 s to import; only dataset generation needs it
+
     return lfilter([np.sqrt(2 * theta)], [1.0, -(1.0 - theta)], rng.standard_normal((T, 3)), axis=0)
 
 

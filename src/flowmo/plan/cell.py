@@ -1,0 +1,238 @@
+"""One cell of the planning grid: (method, boat, task, flow family), its episodes, and the grid's summary.
+
+A cell's episodes come from the master seed and the cell's (boat, task, flow
+family) with the episode number, never from the method: every method meets
+the same starts, goals, physical parameters and flow instances, so
+comparisons are paired.  LOS cells import neither torch nor the models; a
+learned cell loads its trained model and runs the shared sampling planner
+over it.
+
+Outputs of a cell: a CSV with one row per episode (success, final distance
+to the terminal goal, energy, steps) and a compressed ``.npz`` of the
+trajectories (poses, actions, goals) for the figures.  ``summarize`` reduces
+every cell CSV of the grid to ``results/plan/summary.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from flowmo.errors import FlowmoError
+from flowmo.io import atomic_write_bytes, atomic_write_text, npz_bytes
+from flowmo.names import LOS_METHODS, METHODS
+from flowmo.plan.planner import CEMPlanner, PlannerSettings
+from flowmo.plan.runner import run_los, run_planned
+from flowmo.plan.tasks import TASKS, TaskInstance, Tracker, sample_task
+from flowmo.seeding import rng_for
+from flowmo.sim import BOATS, FLOW_FAMILIES, make_flow, sample_vehicle
+
+CSV_COLUMNS = ("method", "boat", "task", "flow", "episode", "success", "final_distance", "energy", "steps")
+
+
+class PlanError(FlowmoError, ValueError):
+    """A bad cell request or a cell file that is not what it should be."""
+
+
+def check_cell(method: str, boat: str, task: str, flow: str) -> None:
+    for value, allowed, what in ((method, METHODS, "method"), (boat, BOATS, "boat"), (task, TASKS, "task"),
+                                 (flow, FLOW_FAMILIES, "flow family")):
+        if value not in allowed:
+            raise PlanError(f"unknown {what} {value!r}; expected one of {tuple(allowed)}")
+
+
+def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = None):
+    """The cell's episodes, the same for every method: task instances, (n, P) physical parameters, flows.
+
+    Episode i is drawn from the generator of (seed, "plan-episode", boat, task, flow, i) alone, so the
+    first k episodes of a cell do not depend on how many the cell has.
+    """
+    n = int(cfg["plan"]["episodes"]) if n is None else int(n)
+    instances, params, flows = [], [], []
+    for i in range(n):
+        rng = rng_for(cfg["seed"], "plan-episode", boat, task, flow, i)
+        instances.append(sample_task(task, rng))
+        params.append(sample_vehicle(boat, rng, cfg["sim"]["boats"]).values)
+        flows.append(make_flow(flow, rng, cfg["sim"]["flows"]))
+    return instances, np.stack(params), flows
+
+
+def planner_settings(cfg: dict) -> tuple[PlannerSettings, int]:
+    p = cfg["plan"]["planner"]
+    settings = PlannerSettings(candidates=int(p["candidates"]), horizon=int(p["horizon"]),
+                               iterations=int(p["iterations"]), elites=int(p["elites"]),
+                               init_std=float(p["init_std"]), min_std=float(p["min_std"]),
+                               effort_weight=float(p["effort_weight"]))
+    return settings, int(p["replan_every"])
+
+
+def plan_device(setting: str):
+    """The torch device of a learned cell from ``plan.device`` (auto: cuda if available)."""
+    import torch
+
+    if setting == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if setting == "cuda" and not torch.cuda.is_available():
+        raise PlanError("plan.device is 'cuda' but no CUDA device is available")
+    return torch.device(setting)
+
+
+def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, checkpoint=None, log=print) -> dict:
+    """Run the cell's episodes under ``method`` (a trained model file for learned methods)."""
+    check_cell(method, boat, task, flow)
+    instances, params, flows = cell_episodes(cfg, boat, task, flow)
+    n = len(instances)
+    dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
+    boats = [boat] * n
+    if method in LOS_METHODS:
+        if checkpoint is not None:
+            raise PlanError(f"{method} is a LOS controller and takes no model checkpoint")
+        res = run_los(method, boats, params, flows, instances, dt, substeps)
+    else:
+        if checkpoint is None:
+            raise PlanError(f"{method} is a learned planner and needs its trained model (--checkpoint)")
+        import torch
+
+        from flowmo.plan.predictor import ModelPredictor
+        from flowmo.train import load_model
+
+        device = plan_device(cfg["plan"]["device"])
+        model, _ = load_model(checkpoint, expect_model=method, device=device)
+        settings, replan_every = planner_settings(cfg)
+        predictor = ModelPredictor(model, boats, int(cfg["render"]["size"]), device=device)
+        planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner", method, boat,
+                                                                          task, flow))
+        log(f"{method}/{boat}/{task}/{flow}: {n} episodes, planner {settings}, replanning every {replan_every} "
+            f"steps on {device}, {torch.get_num_threads()} torch threads")
+        res = run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every)
+    res["instances"] = instances
+    log(f"{method}/{boat}/{task}/{flow}: success {int(res['success'].sum())}/{n}, mean final distance "
+        f"{res['final_distance'].mean():.3f} m, mean steps {res['steps'].mean():.1f}")
+    return res
+
+
+def cell_csv(method, boat, task, flow, res) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for i in range(len(res["success"])):
+        w.writerow([method, boat, task, flow, i, int(res["success"][i]), f"{res['final_distance'][i]:.6f}",
+                    f"{res['energy'][i]:.6f}", int(res["steps"][i])])
+    return buf.getvalue()
+
+
+def trajectory_arrays(res) -> dict:
+    """Compact trajectories: poses up to each episode's stop (NaN after), actions, goals (padded), counts."""
+    tracker = Tracker(res["instances"])
+    return {
+        "poses": res["poses"].astype(np.float32),
+        "actions": res["actions"].astype(np.float32),
+        "goals": tracker.goals.astype(np.float32),
+        "n_goals": tracker.n_goals.astype(np.int64),
+        "steps": res["steps"].astype(np.int64),
+        "success": res["success"].astype(bool),
+    }
+
+
+def write_cell(cfg, method, boat, task, flow, out_csv, out_trajectories, checkpoint=None, log=print) -> dict:
+    """Run one cell and write its CSV and trajectories atomically (trajectories first, the CSV last)."""
+    res = run_cell(cfg, method, boat, task, flow, checkpoint, log)
+    atomic_write_bytes(out_trajectories, npz_bytes(trajectory_arrays(res)))
+    atomic_write_text(out_csv, cell_csv(method, boat, task, flow, res))
+    return res
+
+
+def load_trajectories(path) -> dict:
+    """A cell's trajectories file, checked for its arrays."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise PlanError(f"{path}: not a readable trajectories file ({e})") from None
+    missing = {"poses", "actions", "goals", "n_goals", "steps", "success"} - set(arrays)
+    if missing:
+        raise PlanError(f"{path}: trajectories file lacks {sorted(missing)}")
+    return arrays
+
+
+def instance_of(arrays: dict, i: int, task: str) -> TaskInstance:
+    g = arrays["goals"][i, : int(arrays["n_goals"][i])].astype(np.float64)
+    return TaskInstance(task, arrays["poses"][i, 0].astype(np.float64), g)
+
+
+# ---- the grid's summary -------------------------------------------------------------------------------------
+
+SUMMARY_COLUMNS = ("method", "boat", "task", "flow", "episodes", "successes", "success_pct", "failure_pct",
+                   "final_distance", "energy", "steps")
+
+
+def read_cells(paths) -> list[dict]:
+    rows = []
+    for p in sorted(map(str, paths)):
+        with open(p, newline="") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+                raise PlanError(f"{p}: not a planning cell CSV (columns {reader.fieldnames}, expected "
+                                f"{list(CSV_COLUMNS)})")
+            got = list(reader)
+        if not got:
+            raise PlanError(f"{p}: planning cell CSV has no episodes")
+        rows.extend(got)
+    return rows
+
+
+def summarize(paths, out) -> str:
+    """Aggregate cell CSVs to the paper's quantities; write ``out`` (CSV) and return its text.
+
+    Rows with task = flow = "all": per method and boat (the planning table): success %, final distance
+    averaged over all episodes, energy and steps averaged over successful episodes (empty if none).
+    Rows per task (flow "all": the success-per-task panels) and per flow family (task "all": the
+    failure-by-flow heatmaps) carry the same columns.
+    """
+    rows = read_cells(paths)
+    method = np.array([r["method"] for r in rows])
+    boat = np.array([r["boat"] for r in rows])
+    task = np.array([r["task"] for r in rows])
+    flow = np.array([r["flow"] for r in rows])
+    success = np.array([int(r["success"]) for r in rows], dtype=bool)
+    dist = np.array([float(r["final_distance"]) for r in rows])
+    energy = np.array([float(r["energy"]) for r in rows])
+    steps = np.array([int(r["steps"]) for r in rows], dtype=np.float64)
+    key = np.stack([method, boat, task, flow, np.array([r["episode"] for r in rows])], 1)
+    if len({tuple(k) for k in key}) != len(rows):
+        raise PlanError("planning cells overlap: an episode appears twice")
+
+    def order(values, canon):
+        present = set(values)
+        return [v for v in canon if v in present]
+
+    out_rows = []
+    for m in order(method, METHODS):
+        for b in order(boat, BOATS):
+            groups = [("all", "all")] + [(t, "all") for t in order(task, TASKS)] + \
+                [("all", f) for f in order(flow, FLOW_FAMILIES)]
+            for t, f in groups:
+                sel = (method == m) & (boat == b)
+                if t != "all":
+                    sel &= task == t
+                if f != "all":
+                    sel &= flow == f
+                n, k = int(sel.sum()), int(success[sel].sum())
+                if n == 0:
+                    continue
+                ok = sel & success
+                out_rows.append([m, b, t, f, n, k, f"{100 * k / n:.2f}", f"{100 * (n - k) / n:.2f}",
+                                 f"{dist[sel].mean():.4f}", f"{energy[ok].mean():.3f}" if k else "",
+                                 f"{steps[ok].mean():.2f}" if k else ""])
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SUMMARY_COLUMNS)
+    w.writerows(out_rows)
+    text = buf.getvalue()
+    atomic_write_text(Path(out), text)
+    return text

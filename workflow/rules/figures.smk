@@ -1,0 +1,158 @@
+# Every table and figure of the paper from the results files (no rule here trains, evaluates or plans).
+# Each output is a file target (`snakemake --cores 2 figures/failure_by_flow.pdf`) and a named rule
+# (`snakemake --cores 2 fig_failure_by_flow`); the module that draws it is an input, so editing one
+# figure's code rebuilds that figure only.
+
+
+rule tab_planning:
+    input:
+        summary="results/plan/summary.csv",
+        module=figure_module("planning_table"),
+    output:
+        tex=report("results/tables/planning.tex", caption="report/planning.rst", category="Tables"),
+        csv="results/tables/planning.csv",
+        md="results/tables/planning.md",
+    log:
+        "results/logs/figures/tab_planning.log",
+    benchmark:
+        "results/benchmarks/figures/tab_planning.tsv"
+    shell:
+        "flowmo figure planning_table --in summary={input.summary} --out tex={output.tex} --out csv={output.csv} "
+        "--out md={output.md} > {log} 2>&1"
+
+
+rule tab_ablation:
+    input:
+        ablation="results/eval/ablation.csv",
+        module=figure_module("ablation_table"),
+    output:
+        tex="results/tables/ablation.tex",
+        csv=report("results/tables/ablation.csv", caption="report/ablation.rst", category="Tables"),
+        md="results/tables/ablation.md",
+    log:
+        "results/logs/figures/tab_ablation.log",
+    benchmark:
+        "results/benchmarks/figures/tab_ablation.tsv"
+    shell:
+        "flowmo figure ablation_table --in ablation={input.ablation} --out tex={output.tex} --out csv={output.csv} "
+        "--out md={output.md} > {log} 2>&1"
+
+
+rule tab_probes:
+    input:
+        probes="results/eval/probes.csv",
+        module=figure_module("probe_table"),
+    output:
+        tex="results/tables/probes.tex",
+        csv=report("results/tables/probes.csv", caption="report/probes.rst", category="Tables"),
+        md="results/tables/probes.md",
+    log:
+        "results/logs/figures/tab_probes.log",
+    benchmark:
+        "results/benchmarks/figures/tab_probes.tsv"
+    shell:
+        "flowmo figure probe_table --in probes={input.probes} --out tex={output.tex} --out csv={output.csv} "
+        "--out md={output.md} > {log} 2>&1"
+
+
+rule tab_params:
+    input:
+        params="results/tables/params.csv",
+        module=figure_module("params_table"),
+    output:
+        tex="results/tables/params.tex",
+        md=report("results/tables/params.md", caption="report/params.rst", category="Tables"),
+    log:
+        "results/logs/figures/tab_params.log",
+    benchmark:
+        "results/benchmarks/figures/tab_params.tsv"
+    shell:
+        "flowmo figure params_table --in params={input.params} --out tex={output.tex} --out md={output.md} "
+        "> {log} 2>&1"
+
+
+rule fig_prediction_success:
+    input:
+        prediction="results/eval/prediction.csv",
+        summary="results/plan/summary.csv",
+        module=figure_module("prediction_success"),
+    output:
+        pdf="figures/prediction_success.pdf",
+        png=report("figures/prediction_success.png", caption="report/prediction_success.rst", category="Figures"),
+    log:
+        "results/logs/figures/fig_prediction_success.log",
+    benchmark:
+        "results/benchmarks/figures/fig_prediction_success.tsv"
+    shell:
+        "flowmo figure prediction_success --in prediction={input.prediction} --in summary={input.summary} "
+        "--out pdf={output.pdf} --out png={output.png} > {log} 2>&1"
+
+
+rule fig_failure_by_flow:
+    input:
+        summary="results/plan/summary.csv",
+        module=figure_module("failure_by_flow"),
+    output:
+        pdf="figures/failure_by_flow.pdf",
+        png=report("figures/failure_by_flow.png", caption="report/failure_by_flow.rst", category="Figures"),
+    log:
+        "results/logs/figures/fig_failure_by_flow.log",
+    benchmark:
+        "results/benchmarks/figures/fig_failure_by_flow.tsv"
+    shell:
+        "flowmo figure failure_by_flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png} "
+        "> {log} 2>&1"
+
+
+rule fig_qualitative_rollouts:
+    input:
+        unpack(qualitative_inputs),
+        module=figure_module("qualitative_rollouts"),
+    output:
+        pdf="figures/qualitative_rollouts.pdf",
+        png=report("figures/qualitative_rollouts.png", caption="report/qualitative_rollouts.rst",
+                   category="Figures"),
+    params:
+        cells=lambda wc: in_args(qualitative_inputs()),
+        cfg=sections_json(dict(config, plan={"flows": config["plan"]["flows"]}), "seed", "sim", "plan"),
+    log:
+        "results/logs/figures/fig_qualitative_rollouts.log",
+    benchmark:
+        "results/benchmarks/figures/fig_qualitative_rollouts.tsv"
+    shell:
+        "flowmo figure qualitative_rollouts {params.cells} --out pdf={output.pdf} --out png={output.png} "
+        "--config-json {params.cfg:q} > {log} 2>&1"
+
+
+rule fig_experimental_setup:
+    input:
+        module=figure_module("experimental_setup"),
+    output:
+        pdf="figures/experimental_setup.pdf",
+        png=report("figures/experimental_setup.png", caption="report/experimental_setup.rst", category="Figures"),
+    params:
+        cfg=config_json("seed", "sim"),
+    log:
+        "results/logs/figures/fig_experimental_setup.log",
+    benchmark:
+        "results/benchmarks/figures/fig_experimental_setup.tsv"
+    shell:
+        "flowmo figure experimental_setup --out pdf={output.pdf} --out png={output.png} "
+        "--config-json {params.cfg:q} > {log} 2>&1"
+
+
+rule fig_architecture:
+    input:
+        module=figure_module("architecture"),
+    output:
+        pdf="figures/architecture.pdf",
+        png=report("figures/architecture.png", caption="report/architecture.rst", category="Figures"),
+    params:
+        cfg=sections_json(_one_model("flowmo"), "models"),
+    log:
+        "results/logs/figures/fig_architecture.log",
+    benchmark:
+        "results/benchmarks/figures/fig_architecture.tsv"
+    shell:
+        "flowmo figure architecture --out pdf={output.pdf} --out png={output.png} "
+        "--config-json {params.cfg:q} > {log} 2>&1"

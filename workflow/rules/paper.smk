@@ -1,0 +1,58 @@
+# The paper rebuilt around the generated figures and tables, its numbers as macros, and the claims check.
+
+NUMBER_INPUTS = {
+    "prediction_summary": "results/eval/prediction_summary.csv",
+    "ablation": "results/eval/ablation.csv",
+    "probes": "results/eval/probes.csv",
+    "plan_summary": "results/plan/summary.csv",
+    "params": "results/tables/params.csv",
+}
+
+
+rule paper_numbers:
+    input:
+        **NUMBER_INPUTS,
+        module=figure_module("numbers"),
+    output:
+        "paper/generated/numbers.tex",
+    params:
+        ins=in_args(NUMBER_INPUTS),
+    log:
+        "results/logs/paper/paper_numbers.log",
+    benchmark:
+        "results/benchmarks/paper/paper_numbers.tsv"
+    shell:
+        "flowmo paper-numbers {params.ins} --out {output} > {log} 2>&1"
+
+
+rule claims:
+    input:
+        **NUMBER_INPUTS,
+        module=figure_module("claims"),
+    output:
+        csv="results/claims.csv",
+        md=report("results/claims.md", caption="report/claims.rst", category="Claims"),
+    params:
+        ins=in_args(NUMBER_INPUTS),
+    log:
+        "results/logs/paper/claims.log",
+    benchmark:
+        "results/benchmarks/paper/claims.tsv"
+    shell:
+        "flowmo claims {params.ins} --csv {output.csv} --md {output.md} > {log} 2>&1"
+
+
+rule paper:
+    input:
+        tex=os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex"),
+        numbers="paper/generated/numbers.tex",
+        tables=expand("results/tables/{table}.tex", table=TABLE_NAMES),
+        figures=expand("figures/{name}.pdf", name=FIGURE_NAMES),
+    output:
+        "paper/flowmo-wm.pdf",
+    log:
+        "results/logs/paper/paper.log",
+    benchmark:
+        "results/benchmarks/paper/paper.tsv"
+    shell:
+        "flowmo build-paper --tex {input.tex} --out {output} > {log} 2>&1"
