@@ -215,3 +215,15 @@ def test_figure_command_refuses_bad_inputs(tmp_path):
     assert main(["figure", "failure_by_flow", f"--in=summary={tmp_path}/missing.csv", f"--out=pdf={tmp_path}/f.pdf",
                  f"--out=png={tmp_path}/f.png"]) == 2
     assert main(["figure", "failure_by_flow", "--in", "summary", f"--out=pdf={tmp_path}/f.pdf"]) == 2
+
+
+def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys):
+    import shutil
+
+    from flowmo.cli import main
+
+    if shutil.which("latexmk"):
+        pytest.skip("latexmk is installed here; the workflow builds the PDF")
+    assert main(["build-paper", "--tex", str(REPO_ROOT / "paper/flowmo-wm.tex"), "--out", str(tmp_path / "p.pdf")]) == 2
+    assert "latexmk is not installed" in capsys.readouterr().err
+    assert not (tmp_path / "p.pdf").exists()

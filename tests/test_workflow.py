@@ -25,11 +25,18 @@ def snakemake(workdir: Path, *args, check=True):
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     wd = tmp_path_factory.mktemp("workflow")
-    snakemake(wd, "all", "--configfile", str(TEST_PROFILE))
+    proc = snakemake(wd, "all", "--configfile", str(TEST_PROFILE))
+    (wd / "run.out").write_text(proc.stdout)
     return wd
 
 
 def test_all_runs_on_the_test_profile(workdir):
+    import shutil
+
+    out = (workdir / "run.out").read_text()
+    assert "Claims check: " in out, "a successful run prints the claims check's summary line"
+    if not shutil.which("latexmk"):
+        assert "latexmk is not installed: `all` skips the paper PDF" in out
     for split in ("train", "test"):
         ds = load_dataset(workdir / "results" / "data" / split, expect={"split": split})
         assert ds.n_episodes == load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])["data"][f"{split}_episodes"]
@@ -154,6 +161,9 @@ def test_tables_figures_numbers_and_claims(workdir):
     assert "\\newcommand{\\PosTwentyFlowmo}" in numbers and "\\newcommand{\\PlanFlowmoSuccesses}" in numbers
     claims = (workdir / "results" / "claims.md").read_text()
     assert claims.startswith("# Claims check: ")
+    proc = snakemake(workdir, "--report", "results/report.html", "--configfile", str(TEST_PROFILE))
+    html = (workdir / "results" / "report.html").read_text()
+    assert "failure_by_flow.png" in html and "planning.tex" in html and "claims.md" in html, proc.stderr[-2000:]
     # rebuilding a figure from the same results gives the same bytes; its module is an input
     before = {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in ("failure_by_flow", "architecture")}
     snakemake(workdir, "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile", str(TEST_PROFILE),

@@ -9,7 +9,7 @@ rule tab_planning:
         summary="results/plan/summary.csv",
         module=figure_module("planning_table"),
     output:
-        tex=report("results/tables/planning.tex", caption="report/planning.rst", category="Tables"),
+        tex=report("results/tables/planning.tex", caption="../report/planning.rst", category="Tables"),
         csv="results/tables/planning.csv",
         md="results/tables/planning.md",
     log:
@@ -27,7 +27,7 @@ rule tab_ablation:
         module=figure_module("ablation_table"),
     output:
         tex="results/tables/ablation.tex",
-        csv=report("results/tables/ablation.csv", caption="report/ablation.rst", category="Tables"),
+        csv=report("results/tables/ablation.csv", caption="../report/ablation.rst", category="Tables"),
         md="results/tables/ablation.md",
     log:
         "results/logs/figures/tab_ablation.log",
@@ -44,7 +44,7 @@ rule tab_probes:
         module=figure_module("probe_table"),
     output:
         tex="results/tables/probes.tex",
-        csv=report("results/tables/probes.csv", caption="report/probes.rst", category="Tables"),
+        csv=report("results/tables/probes.csv", caption="../report/probes.rst", category="Tables"),
         md="results/tables/probes.md",
     log:
         "results/logs/figures/tab_probes.log",
@@ -61,7 +61,7 @@ rule tab_params:
         module=figure_module("params_table"),
     output:
         tex="results/tables/params.tex",
-        md=report("results/tables/params.md", caption="report/params.rst", category="Tables"),
+        md=report("results/tables/params.md", caption="../report/params.rst", category="Tables"),
     log:
         "results/logs/figures/tab_params.log",
     benchmark:
@@ -78,7 +78,7 @@ rule fig_prediction_success:
         module=figure_module("prediction_success"),
     output:
         pdf="figures/prediction_success.pdf",
-        png=report("figures/prediction_success.png", caption="report/prediction_success.rst", category="Figures"),
+        png=report("figures/prediction_success.png", caption="../report/prediction_success.rst", category="Figures"),
     log:
         "results/logs/figures/fig_prediction_success.log",
     benchmark:
@@ -94,7 +94,7 @@ rule fig_failure_by_flow:
         module=figure_module("failure_by_flow"),
     output:
         pdf="figures/failure_by_flow.pdf",
-        png=report("figures/failure_by_flow.png", caption="report/failure_by_flow.rst", category="Figures"),
+        png=report("figures/failure_by_flow.png", caption="../report/failure_by_flow.rst", category="Figures"),
     log:
         "results/logs/figures/fig_failure_by_flow.log",
     benchmark:
@@ -110,7 +110,7 @@ rule fig_qualitative_rollouts:
         module=figure_module("qualitative_rollouts"),
     output:
         pdf="figures/qualitative_rollouts.pdf",
-        png=report("figures/qualitative_rollouts.png", caption="report/qualitative_rollouts.rst",
+        png=report("figures/qualitative_rollouts.png", caption="../report/qualitative_rollouts.rst",
                    category="Figures"),
     params:
         cells=lambda wc: in_args(qualitative_inputs()),
@@ -129,7 +129,7 @@ rule fig_experimental_setup:
         module=figure_module("experimental_setup"),
     output:
         pdf="figures/experimental_setup.pdf",
-        png=report("figures/experimental_setup.png", caption="report/experimental_setup.rst", category="Figures"),
+        png=report("figures/experimental_setup.png", caption="../report/experimental_setup.rst", category="Figures"),
     params:
         cfg=config_json("seed", "sim"),
     log:
@@ -146,7 +146,7 @@ rule fig_architecture:
         module=figure_module("architecture"),
     output:
         pdf="figures/architecture.pdf",
-        png=report("figures/architecture.png", caption="report/architecture.rst", category="Figures"),
+        png=report("figures/architecture.png", caption="../report/architecture.rst", category="Figures"),
     params:
         cfg=sections_json(_one_model("flowmo"), "models"),
     log:

@@ -31,7 +31,7 @@ rule claims:
         module=figure_module("claims"),
     output:
         csv="results/claims.csv",
-        md=report("results/claims.md", caption="report/claims.rst", category="Claims"),
+        md=report("results/claims.md", caption="../report/claims.rst", category="Claims"),
     params:
         ins=in_args(NUMBER_INPUTS),
     log:
