@@ -89,7 +89,7 @@ data:
     yaw_rate: [-0.3, 0.3]        # r [rad/s]
 
 render:
-  size: 64                       # image side [px]; paper: 160
+  size: 32                       # image side [px]; paper: 160 (32 px: 3.3x cheaper steps than 64 px, see README)
 
 windows:
   horizon: 60                    # H, predicted steps; the history is fixed at 32 frames (flowmo.windows)
@@ -122,7 +122,7 @@ models:                          # architectures (parameter counts match the pap
     simnorm_group: 8
 
 train:
-  steps: 450                     # AdamW steps; paper: 20,000
+  steps: 1600                    # AdamW steps; paper: 20,000
   batch: 32                      # windows per step; paper: 256
   pool: 65536                    # fixed pool of training windows; paper: 393,216
   lr: 3.0e-4
@@ -159,3 +159,4 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
     min_std: 0.05
     effort_weight: 0.01          # weight of sum ||a||^2 against the route's distance still to go [m]
     replan_every: 10             # executed steps per decision; paper: 1 (see paper/PROTOCOL.md)
+  overrides: {}                  # per learned method, planner settings for it alone (e.g. {flowmo: {candidates: 128}})

@@ -7,7 +7,7 @@ data:
   steps: 120
 
 render:
-  size: 32
+  size: 24
 
 windows:
   horizon: 20

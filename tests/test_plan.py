@@ -264,6 +264,16 @@ def test_planner_config_is_checked():
     with pytest.raises(ConfigError, match="plan.planner.replan_every"):
         validate(cfg)
     cfg = _plan_cfg()
+    cfg["plan"]["overrides"] = {"lewm": {"candidates": 1}}
+    with pytest.raises(ConfigError, match="plan.overrides.lewm"):
+        validate(cfg)
+    cfg["plan"]["overrides"] = {"lewm": {"candidates": 4}}
+    with pytest.raises(ConfigError, match="plan.overrides.lewm.elites"):
+        validate(dict(cfg, plan=dict(cfg["plan"], planner=dict(cfg["plan"]["planner"], elites=6))))
+    from flowmo.plan.cell import planner_settings
+
+    assert planner_settings(cfg, "lewm")[0].candidates == 4 and planner_settings(cfg, "flowmo")[0].candidates == 8
+    cfg = _plan_cfg()
     cfg["plan"]["tasks"] = ["reach", "slalom"]
     with pytest.raises(ConfigError, match="plan.tasks"):
         validate(cfg)

@@ -1,33 +1,10 @@
 """End-to-end runs of the workflow on the test profile."""
 
-import subprocess
-import sys
-from pathlib import Path
-
-import pytest
+from conftest import TEST_PROFILE, snakemake
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
 from flowmo.models import MODELS
-
-SNAKEFILE = REPO_ROOT / "workflow" / "Snakefile"
-TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
-
-
-def snakemake(workdir: Path, *args, check=True):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "--cores", "2", *args]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
-    return proc
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    wd = tmp_path_factory.mktemp("workflow")
-    proc = snakemake(wd, "all", "--configfile", str(TEST_PROFILE))
-    (wd / "run.out").write_text(proc.stdout)
-    return wd
 
 
 def test_all_runs_on_the_test_profile(workdir):
@@ -70,7 +47,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
     cells_per_method = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
     render = tmp_path / "render.yaml"
-    render.write_text(base.replace("size: 32", "size: 48"))
+    render.write_text(base.replace("size: 24", "size: 32"))
     # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims)
     reports = {"paper_numbers", "claims"}
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
@@ -97,6 +74,11 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts"} | planning, \
         "a planner setting reruns the learned cells and what reads them only"
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
+    one = tmp_path / "one_method.yaml"
+    one.write_text(base.replace("plan:", "plan:\n  overrides:\n    rssm: {candidates: 12}", 1))
+    got = planned(workdir, one)
+    assert set(got) == {"all", "plan_cell_learned"} | planning, "one method's planning setting: its cells only"
+    assert got["plan_cell_learned"] == cells_per_method
     episodes = tmp_path / "episodes.yaml"
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)

@@ -204,6 +204,12 @@ def cmd_build_paper(args) -> None:
     build_paper(args.tex, args.out)
 
 
+def cmd_conda_env(args) -> None:
+    from flowmo.condaenv import write_conda_env
+
+    write_conda_env(args.lock, args.out)
+
+
 def cmd_inspect_dataset(args) -> None:
     import numpy as np
 
@@ -311,6 +317,11 @@ def main(argv=None) -> int:
     p.add_argument("--tex", required=True)
     p.add_argument("--out", required=True)
     p.set_defaults(fn=cmd_build_paper)
+
+    p = sub.add_parser("conda-env", help="the rules' conda environment file from environment.lock")
+    p.add_argument("--lock", default="environment.lock")
+    p.add_argument("--out", default="workflow/envs/flowmo.yaml")
+    p.set_defaults(fn=cmd_conda_env)
 
     p = sub.add_parser("inspect-dataset", help="verify a dataset against its manifest and summarize it")
     p.add_argument("path")

@@ -164,12 +164,15 @@ def _check_semantics(cfg: dict) -> None:
     pc = cfg.get("plan")
     pl = pc.get("planner") if isinstance(pc, dict) else None
     if isinstance(pl, dict) and {"elites", "candidates", "replan_every", "horizon"} <= set(pl):
-        if pl["elites"] > pl["candidates"]:
-            raise ConfigError(f"config key plan.planner.elites: {pl['elites']} elites of only {pl['candidates']} "
-                              "candidates")
-        if pl["replan_every"] > pl["horizon"]:
-            raise ConfigError(f"config key plan.planner.replan_every: {pl['replan_every']} executed steps exceed "
-                              f"the planned horizon ({pl['horizon']})")
+        overrides = pc.get("overrides") or {}
+        for where, settings in [("plan.planner", pl)] + [(f"plan.overrides.{m}", {**pl, **o})
+                                                         for m, o in sorted(overrides.items())]:
+            if settings["elites"] > settings["candidates"]:
+                raise ConfigError(f"config key {where}.elites: {settings['elites']} elites of only "
+                                  f"{settings['candidates']} candidates")
+            if settings["replan_every"] > settings["horizon"]:
+                raise ConfigError(f"config key {where}.replan_every: {settings['replan_every']} executed steps "
+                                  f"exceed the planned horizon ({settings['horizon']})")
 
 
 def sections_json(cfg: dict, *sections: str) -> str:

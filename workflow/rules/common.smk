@@ -77,13 +77,13 @@ def plan_cell_json(method):
     plan = config["plan"]
     if method in LOS_METHODS:
         return sections_json(dict(config, plan={"episodes": plan["episodes"]}), "seed", "sim", "plan")
-    cell_plan = {k: v for k, v in plan.items() if k not in ("tasks", "flows")}
+    cell_plan = {k: v for k, v in plan.items() if k not in ("tasks", "flows", "overrides")}
+    cell_plan["planner"] = {**plan["planner"], **plan["overrides"].get(method, {})}
     return sections_json(dict(config, plan=cell_plan), "seed", "sim", "render", "plan")
 
 
 # ---- tables, figures, paper ---------------------------------------------------
-FIGURE_NAMES = ["prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup",
-                "architecture"]
+FIGURE_NAMES = ["prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture"]
 TABLE_NAMES = ["planning", "ablation", "probes", "params"]
 PACKAGE = os.path.normpath(os.path.join(workflow.basedir, "..", "src", "flowmo"))
 
@@ -98,9 +98,17 @@ def qualitative_inputs(wildcards=None):
     from flowmo.figures.qualitative_rollouts import row_flows
 
     flows = row_flows(config["plan"]["tasks"], config["plan"]["flows"])
-    return {f"{b}/{t}": f"results/plan/flowmo/{b}/{t}/{flows[t]}.trajectories.npz"
-            for b in BOATS for t in config["plan"]["tasks"]}
+    return {
+        f"{b}/{t}": f"results/plan/flowmo/{b}/{t}/{flows[t]}.trajectories.npz"
+        for b in BOATS
+        for t in config["plan"]["tasks"]
+    }
 
 
 def in_args(inputs: dict) -> str:
     return " ".join(f"--in {k}={v}" for k, v in inputs.items())
+
+
+# The conda environment of every rule, for users on conda (`--sw-deployment-method conda`); generated from
+# environment.lock by `flowmo conda-env` (a test keeps it in step).
+CONDA_ENV = "../envs/flowmo.yaml"

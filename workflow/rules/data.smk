@@ -4,13 +4,15 @@
 rule generate_dataset:
     output:
         directory("results/data/{split}"),
-    params:
-        cfg=config_json("seed", "sim", "data"),
     log:
         "results/logs/generate_dataset/{split}.log",
     benchmark:
         "results/benchmarks/generate_dataset/{split}.tsv"
+    conda:
+        CONDA_ENV
     threads: 1
+    params:
+        cfg=config_json("seed", "sim", "data"),
     shell:
         "flowmo generate-dataset --split {wildcards.split} --out {output} "
         "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"

@@ -12,14 +12,16 @@ for _model in MODELS:
             data="results/data/test",
         output:
             f"results/eval/prediction/{_model}.csv",
-        params:
-            model=_model,
-            cfg=eval_config_json(_model),
         log:
             f"results/logs/evaluate/{_model}.log",
         benchmark:
             f"results/benchmarks/evaluate/{_model}.tsv"
+        conda:
+            CONDA_ENV
         threads: 2
+        params:
+            model=_model,
+            cfg=eval_config_json(_model),
         shell:
             "flowmo evaluate --model {params.model} --checkpoint {input.model} --data {input.data} "
             "--out {output} --threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
@@ -35,6 +37,8 @@ rule gather_prediction:
         "results/logs/gather_prediction.log",
     benchmark:
         "results/benchmarks/gather_prediction.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo gather-prediction {input} --out {output.table} --summary {output.summary} > {log} 2>&1"
 
@@ -45,13 +49,15 @@ rule ablation:
         data="results/data/test",
     output:
         "results/eval/ablation.csv",
-    params:
-        cfg=eval_config_json("flowmo"),
     log:
         "results/logs/ablation.log",
     benchmark:
         "results/benchmarks/ablation.tsv"
+    conda:
+        CONDA_ENV
     threads: 2
+    params:
+        cfg=eval_config_json("flowmo"),
     shell:
         "flowmo ablation --checkpoint {input.model} --data {input.data} --out {output} "
         "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
@@ -63,14 +69,16 @@ rule probes:
         data="results/data/test",
     output:
         "results/eval/probes.csv",
-    params:
-        names=" ".join(MODELS),
-        cfg=config_json("seed", "render", "windows", "models", "train", "eval"),
     log:
         "results/logs/probes.log",
     benchmark:
         "results/benchmarks/probes.tsv"
+    conda:
+        CONDA_ENV
     threads: 2
+    params:
+        names=" ".join(MODELS),
+        cfg=config_json("seed", "render", "windows", "models", "train", "eval"),
     shell:
         "flowmo probes --models {params.names} --checkpoints {input.models} --data {input.data} "
         "--out {output} --threads {threads} --config-json {params.cfg:q} > {log} 2>&1"

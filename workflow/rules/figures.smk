@@ -16,6 +16,8 @@ rule tab_planning:
         "results/logs/figures/tab_planning.log",
     benchmark:
         "results/benchmarks/figures/tab_planning.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure planning_table --in summary={input.summary} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
@@ -33,6 +35,8 @@ rule tab_ablation:
         "results/logs/figures/tab_ablation.log",
     benchmark:
         "results/benchmarks/figures/tab_ablation.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure ablation_table --in ablation={input.ablation} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
@@ -50,6 +54,8 @@ rule tab_probes:
         "results/logs/figures/tab_probes.log",
     benchmark:
         "results/benchmarks/figures/tab_probes.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure probe_table --in probes={input.probes} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
@@ -66,6 +72,8 @@ rule tab_params:
         "results/logs/figures/tab_params.log",
     benchmark:
         "results/benchmarks/figures/tab_params.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure params_table --in params={input.params} --out tex={output.tex} --out md={output.md} "
         "> {log} 2>&1"
@@ -83,6 +91,8 @@ rule fig_prediction_success:
         "results/logs/figures/fig_prediction_success.log",
     benchmark:
         "results/benchmarks/figures/fig_prediction_success.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure prediction_success --in prediction={input.prediction} --in summary={input.summary} "
         "--out pdf={output.pdf} --out png={output.png} > {log} 2>&1"
@@ -99,6 +109,8 @@ rule fig_failure_by_flow:
         "results/logs/figures/fig_failure_by_flow.log",
     benchmark:
         "results/benchmarks/figures/fig_failure_by_flow.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo figure failure_by_flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png} "
         "> {log} 2>&1"
@@ -110,15 +122,16 @@ rule fig_qualitative_rollouts:
         module=figure_module("qualitative_rollouts"),
     output:
         pdf="figures/qualitative_rollouts.pdf",
-        png=report("figures/qualitative_rollouts.png", caption="../report/qualitative_rollouts.rst",
-                   category="Figures"),
-    params:
-        cells=lambda wc: in_args(qualitative_inputs()),
-        cfg=sections_json(dict(config, plan={"flows": config["plan"]["flows"]}), "seed", "sim", "plan"),
+        png=report("figures/qualitative_rollouts.png", caption="../report/qualitative_rollouts.rst", category="Figures"),
     log:
         "results/logs/figures/fig_qualitative_rollouts.log",
     benchmark:
         "results/benchmarks/figures/fig_qualitative_rollouts.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cells=lambda wc: in_args(qualitative_inputs()),
+        cfg=sections_json(dict(config, plan={"flows": config["plan"]["flows"]}), "seed", "sim", "plan"),
     shell:
         "flowmo figure qualitative_rollouts {params.cells} --out pdf={output.pdf} --out png={output.png} "
         "--config-json {params.cfg:q} > {log} 2>&1"
@@ -130,12 +143,14 @@ rule fig_experimental_setup:
     output:
         pdf="figures/experimental_setup.pdf",
         png=report("figures/experimental_setup.png", caption="../report/experimental_setup.rst", category="Figures"),
-    params:
-        cfg=config_json("seed", "sim"),
     log:
         "results/logs/figures/fig_experimental_setup.log",
     benchmark:
         "results/benchmarks/figures/fig_experimental_setup.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=config_json("seed", "sim"),
     shell:
         "flowmo figure experimental_setup --out pdf={output.pdf} --out png={output.png} "
         "--config-json {params.cfg:q} > {log} 2>&1"
@@ -147,12 +162,14 @@ rule fig_architecture:
     output:
         pdf="figures/architecture.pdf",
         png=report("figures/architecture.png", caption="../report/architecture.rst", category="Figures"),
-    params:
-        cfg=sections_json(_one_model("flowmo"), "models"),
     log:
         "results/logs/figures/fig_architecture.log",
     benchmark:
         "results/benchmarks/figures/fig_architecture.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=sections_json(_one_model("flowmo"), "models"),
     shell:
         "flowmo figure architecture --out pdf={output.pdf} --out png={output.png} "
         "--config-json {params.cfg:q} > {log} 2>&1"

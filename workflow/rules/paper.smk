@@ -15,12 +15,14 @@ rule paper_numbers:
         module=figure_module("numbers"),
     output:
         "paper/generated/numbers.tex",
-    params:
-        ins=in_args(NUMBER_INPUTS),
     log:
         "results/logs/paper/paper_numbers.log",
     benchmark:
         "results/benchmarks/paper/paper_numbers.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        ins=in_args(NUMBER_INPUTS),
     shell:
         "flowmo paper-numbers {params.ins} --out {output} > {log} 2>&1"
 
@@ -32,12 +34,14 @@ rule claims:
     output:
         csv="results/claims.csv",
         md=report("results/claims.md", caption="../report/claims.rst", category="Claims"),
-    params:
-        ins=in_args(NUMBER_INPUTS),
     log:
         "results/logs/paper/claims.log",
     benchmark:
         "results/benchmarks/paper/claims.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        ins=in_args(NUMBER_INPUTS),
     shell:
         "flowmo claims {params.ins} --csv {output.csv} --md {output.md} > {log} 2>&1"
 
@@ -54,5 +58,7 @@ rule paper:
         "results/logs/paper/paper.log",
     benchmark:
         "results/benchmarks/paper/paper.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo build-paper --tex {input.tex} --out {output} > {log} 2>&1"

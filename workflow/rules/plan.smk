@@ -6,17 +6,19 @@ rule plan_cell_learned:
     input:
         model="results/models/{method}.pt",
     output:
-        csv="results/plan/" + PLAN_CELL + ".csv",
-        trajectories="results/plan/" + PLAN_CELL + ".trajectories.npz",
-    params:
-        cfg=lambda wc: plan_cell_json(wc.method),
+        csv=f"results/plan/{PLAN_CELL}.csv",
+        trajectories=f"results/plan/{PLAN_CELL}.trajectories.npz",
+    log:
+        f"results/logs/plan/{PLAN_CELL}.log",
+    benchmark:
+        f"results/benchmarks/plan/{PLAN_CELL}.tsv"
     wildcard_constraints:
         method="|".join(MODELS),
-    log:
-        "results/logs/plan/" + PLAN_CELL + ".log",
-    benchmark:
-        "results/benchmarks/plan/" + PLAN_CELL + ".tsv"
+    conda:
+        CONDA_ENV
     threads: 1
+    params:
+        cfg=lambda wc: plan_cell_json(wc.method),
     shell:
         "flowmo plan-cell --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
         "--flow {wildcards.flow} --checkpoint {input.model} --out {output.csv} "
@@ -25,17 +27,19 @@ rule plan_cell_learned:
 
 rule plan_cell_los:
     output:
-        csv="results/plan/" + PLAN_CELL + ".csv",
-        trajectories="results/plan/" + PLAN_CELL + ".trajectories.npz",
-    params:
-        cfg=lambda wc: plan_cell_json(wc.method),
+        csv=f"results/plan/{PLAN_CELL}.csv",
+        trajectories=f"results/plan/{PLAN_CELL}.trajectories.npz",
+    log:
+        f"results/logs/plan/{PLAN_CELL}.log",
+    benchmark:
+        f"results/benchmarks/plan/{PLAN_CELL}.tsv"
     wildcard_constraints:
         method="|".join(LOS_METHODS),
-    log:
-        "results/logs/plan/" + PLAN_CELL + ".log",
-    benchmark:
-        "results/benchmarks/plan/" + PLAN_CELL + ".tsv"
+    conda:
+        CONDA_ENV
     threads: 1
+    params:
+        cfg=lambda wc: plan_cell_json(wc.method),
     shell:
         "flowmo plan-cell --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
         "--flow {wildcards.flow} --out {output.csv} --trajectories {output.trajectories} "
@@ -44,12 +48,14 @@ rule plan_cell_los:
 
 rule summarize_plan:
     input:
-        plan_cells("results/plan/" + PLAN_CELL + ".csv"),
+        plan_cells(f"results/plan/{PLAN_CELL}.csv"),
     output:
         "results/plan/summary.csv",
     log:
         "results/logs/plan/summary.log",
     benchmark:
         "results/benchmarks/plan/summary.tsv"
+    conda:
+        CONDA_ENV
     shell:
         "flowmo summarize-plan {input} --out {output} > {log} 2>&1"

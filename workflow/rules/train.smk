@@ -12,14 +12,16 @@ for _model in MODELS:
         output:
             model=f"results/models/{_model}.pt",
             metrics=f"results/models/{_model}.metrics.csv",
-        params:
-            model=_model,
-            cfg=train_config_json(_model),
         log:
             f"results/logs/train/{_model}.log",
         benchmark:
             f"results/benchmarks/train/{_model}.tsv"
+        conda:
+            CONDA_ENV
         threads: 2
+        params:
+            model=_model,
+            cfg=train_config_json(_model),
         shell:
             "flowmo train --model {params.model} --data {input.data} --out {output.model} "
             "--metrics {output.metrics} --checkpoints results/checkpoints --threads {threads} "
@@ -29,11 +31,13 @@ for _model in MODELS:
 rule count_params:
     output:
         "results/tables/params.csv",
-    params:
-        cfg=config_json("models"),
     log:
         "results/logs/count_params.log",
     benchmark:
         "results/benchmarks/count_params.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=config_json("models"),
     shell:
         "flowmo params --out {output} --config-json {params.cfg:q} > {log} 2>&1"

@@ -24,6 +24,18 @@ $defs:
   weight:
     type: number
     minimum: 0
+  planner_override:
+    type: object
+    additionalProperties: false
+    properties:
+      candidates: {type: integer, minimum: 2}
+      horizon: {type: integer, minimum: 1}
+      iterations: {type: integer, minimum: 1}
+      elites: {type: integer, minimum: 1}
+      init_std: {type: number, exclusiveMinimum: 0}
+      min_std: {type: number, minimum: 0}
+      effort_weight: {type: number, minimum: 0}
+      replan_every: {type: integer, minimum: 1}
   boat_ranges:
     type: object
     additionalProperties: false
@@ -283,7 +295,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, device, planner]
+    required: [episodes, tasks, flows, device, planner, overrides]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -314,3 +326,15 @@ properties:
           min_std: {type: number, minimum: 0, description: "floor of the refitted standard deviation"}
           effort_weight: {type: number, minimum: 0, description: "weight of sum ||a||^2 in the route cost"}
           replan_every: {type: integer, minimum: 1, description: "executed steps per decision (1: replan every step)"}
+      overrides:
+        description: >
+          per learned method, planner settings that replace the shared ones for that method only (empty in
+          every profile: the paper uses one planner for all four models); changing one reruns only that
+          method's cells
+        type: object
+        additionalProperties: false
+        properties:
+          flowmo: {$ref: "#/$defs/planner_override"}
+          lewm: {$ref: "#/$defs/planner_override"}
+          rssm: {$ref: "#/$defs/planner_override"}
+          tdmpc2: {$ref: "#/$defs/planner_override"}

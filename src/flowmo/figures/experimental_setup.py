@@ -16,6 +16,16 @@ from flowmo.figures.common import BOAT_LABELS, FLOW_LABELS, TASK_LABELS, save_fi
 FAMILIES = ("uniform", "vortex", "double_gyre", "source_sink_pair", "shear", "turbulent_patch")
 
 
+def _workspace(ax, title: str) -> None:
+    """An axes showing the [0, 10]^2 workspace, without ticks."""
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 10)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=7)
+
+
 def build(cfg: dict, pdf, png) -> None:
     from matplotlib.patches import FancyArrow, Polygon
 
@@ -54,12 +64,7 @@ def build(cfg: dict, pdf, png) -> None:
         ax.plot(*inst.start[:2], marker=(3, 0, np.degrees(inst.start[2]) - 90), color="black", markersize=6)
         for j, g in enumerate(inst.goals):
             ax.annotate(str(j + 1), g, textcoords="offset points", xytext=(3, 3), fontsize=5)
-        ax.set_xlim(0, 10)
-        ax.set_ylim(0, 10)
-        ax.set_aspect("equal")
-        ax.set_xticks([])
-        ax.set_yticks([])
-        ax.set_title(f"(B) {TASK_LABELS[task]}", fontsize=7)
+        _workspace(ax, f"(B) {TASK_LABELS[task]}")
     for k, fam in enumerate(FAMILIES):
         ax = fig.add_subplot(grid[1, k])
         flow = make_flow(fam, rng_for(cfg["seed"], "setup-figure", fam), cfg["sim"]["flows"])
@@ -68,11 +73,6 @@ def build(cfg: dict, pdf, png) -> None:
         speed = np.linalg.norm(flow.velocity(np.stack([gx.ravel(), gy.ravel()], -1)), axis=1).reshape(gx.shape)
         ax.imshow(speed, extent=(0, 10, 0, 10), origin="lower", cmap="Blues", vmin=0, vmax=0.6)
         draw_flow(ax, flow, n=12, color="black", alpha=0.8, scale=5.0, width=0.006)
-        ax.set_xlim(0, 10)
-        ax.set_ylim(0, 10)
-        ax.set_aspect("equal")
-        ax.set_xticks([])
-        ax.set_yticks([])
-        ax.set_title(f"(C) {FLOW_LABELS[fam]}", fontsize=7)
+        _workspace(ax, f"(C) {FLOW_LABELS[fam]}")
     fig.tight_layout()
     save_figure(fig, pdf, png)

@@ -60,8 +60,9 @@ def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = No
     return instances, np.stack(params), flows
 
 
-def planner_settings(cfg: dict) -> tuple[PlannerSettings, int]:
-    p = cfg["plan"]["planner"]
+def planner_settings(cfg: dict, method: str | None = None) -> tuple[PlannerSettings, int]:
+    """The shared planner's settings, with ``method``'s overrides (``plan.overrides``) if it has any."""
+    p = {**cfg["plan"]["planner"], **(cfg["plan"].get("overrides") or {}).get(method, {})}
     settings = PlannerSettings(candidates=int(p["candidates"]), horizon=int(p["horizon"]),
                                iterations=int(p["iterations"]), elites=int(p["elites"]),
                                init_std=float(p["init_std"]), min_std=float(p["min_std"]),
@@ -101,7 +102,7 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, checkpoint
 
         device = plan_device(cfg["plan"]["device"])
         model, _ = load_model(checkpoint, expect_model=method, device=device)
-        settings, replan_every = planner_settings(cfg)
+        settings, replan_every = planner_settings(cfg, method)
         predictor = ModelPredictor(model, boats, int(cfg["render"]["size"]), device=device)
         planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner", method, boat,
                                                                           task, flow))

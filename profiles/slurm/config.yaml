@@ -1,0 +1,88 @@
+# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, installed by install.sh):
+#
+#   .venv/bin/snakemake all --configfile config/paper.yaml --profile profiles/slurm
+#
+# Every entry is a snakemake command-line option without its leading dashes; the command line overrides
+# them. Set your cluster's account and partitions below (or with --default-resources on the command line).
+
+executor: slurm                  # submit every job with sbatch (snakemake-executor-plugin-slurm)
+jobs: 64                         # at most this many SLURM jobs queued or running at once
+latency-wait: 60                 # seconds to wait for a job's outputs to appear on the shared filesystem
+rerun-incomplete: true           # a job killed by the scheduler (time, memory) is rerun, not trusted
+retries: 1                       # one more try for a failed job (for example on a preempted node)
+printshellcmds: true             # the flowmo command of each job in the log
+
+default-resources:
+  # slurm_account: my_account    # your account (or slurm-no-account below)
+  # slurm_partition: my_queue    # your default partition; unset: the cluster's default
+  runtime: 20                    # minutes per job unless a rule says otherwise
+  mem_mb: 2000                   # memory per job [MB]
+  cpus_per_task: 1
+
+# Each rule's threads become its cpus_per_task; torch threads follow them (`flowmo ... --threads`).
+set-threads:
+  generate_dataset: 2
+  train_flowmo: 8
+  train_lewm: 8
+  train_rssm: 8
+  train_tdmpc2: 8
+  evaluate_flowmo: 4
+  evaluate_lewm: 4
+  evaluate_rssm: 4
+  evaluate_tdmpc2: 4
+  ablation: 4
+  probes: 4
+
+set-resources:
+  generate_dataset:              # the paper's datasets: about 3 s each, 2 GB of states
+    runtime: 10
+    mem_mb: 8000
+  train_flowmo: &training        # 20,000 steps of batch 256 at 160 px: one GPU each
+    runtime: 720                 # minutes (12 h); a job that runs out resumes from its checkpoint when rerun
+    mem_mb: 32000
+    gres: "gpu:1"                # one GPU (the plugin passes --gres=gpu:1)
+  train_lewm: *training
+  train_rssm: *training
+  train_tdmpc2: *training
+  evaluate_flowmo: &evaluation   # 16,384 windows
+    runtime: 60
+    mem_mb: 16000
+    gres: "gpu:1"
+  evaluate_lewm: *evaluation
+  evaluate_rssm: *evaluation
+  evaluate_tdmpc2: *evaluation
+  ablation: *evaluation
+  probes: *evaluation
+  plan_cell_learned:             # one learned cell of 50 episodes on a GPU (about 1-2 min each, estimated)
+    runtime: 30
+    mem_mb: 8000
+    gres: "gpu:1"
+  plan_cell_los:                 # a LOS cell: numpy only, seconds
+    runtime: 5
+    mem_mb: 1000
+
+# The 640 small cell jobs go to SLURM in groups: each submission runs this many cells one after another
+# (group-components), so the scheduler sees 40 + 16 submissions instead of 640.
+groups:
+  plan_cell_los: los_cells
+  plan_cell_learned: learned_cells
+  tab_planning: report
+  tab_ablation: report
+  tab_probes: report
+  tab_params: report
+  fig_prediction_success: report
+  fig_failure_by_flow: report
+  fig_qualitative_rollouts: report
+  fig_experimental_setup: report
+  fig_architecture: report
+  paper_numbers: report
+  claims: report
+group-components:
+  los_cells: 8                   # 320 LOS cells in 40 submissions
+  learned_cells: 20              # 320 learned cells in 16 GPU submissions (one cell at a time)
+  report: 11                     # every table and figure in one submission
+
+# Clusters without SLURM accounting (slurmdbd): the plugin's default status query (sacct) then never sees
+# the jobs finish, so ask squeue; and submit without an account.
+# slurm-status-command: squeue
+# slurm-no-account: true

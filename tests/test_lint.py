@@ -1,0 +1,60 @@
+"""Lint and conventions, run by CI through the test suite: ruff, snakefmt, snakemake --lint, the conda env."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from flowmo.config import REPO_ROOT
+
+BIN = Path(sys.executable).parent
+
+
+def _tool(name):
+    path = BIN / name
+    if not path.exists():
+        path = shutil.which(name)
+    if not path:
+        pytest.fail(f"{name} is not installed: install.sh installs it from environment.lock")
+    return str(path)
+
+
+def test_ruff_is_clean():
+    proc = subprocess.run([_tool("ruff"), "check", "."], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_snakefmt_is_clean():
+    proc = subprocess.run([_tool("snakefmt"), "--check", "workflow"], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_snakemake_lint_reports_nothing(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
+                           "-d", str(tmp_path), "--lint"], capture_output=True, text=True)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "your workflow is in a good condition" in out, out
+
+
+def test_every_rule_has_log_benchmark_and_conda():
+    import re
+
+    for smk in (REPO_ROOT / "workflow" / "rules").glob("*.smk"):
+        text = smk.read_text()
+        rules = re.split(r"\n\s*rule(?:\s+\w+)?:\n", text)[1:]
+        for body in rules:
+            if "shell:" not in body:
+                continue
+            for directive in ("log:", "benchmark:", "conda:"):
+                assert directive in body, f"{smk.name}: a rule lacks {directive}\n{body[:300]}"
+
+
+def test_conda_env_is_generated_from_the_lock():
+    from flowmo.condaenv import conda_env_text
+
+    committed = (REPO_ROOT / "workflow" / "envs" / "flowmo.yaml").read_text()
+    assert committed == conda_env_text(REPO_ROOT / "environment.lock"), \
+        "workflow/envs/flowmo.yaml is stale: run `flowmo conda-env`"
+    assert "torch==2.13.0" in committed

@@ -1,0 +1,143 @@
+"""The SLURM profile on a real single-node SLURM cluster on localhost (Debian's slurm-wlm and munge).
+
+The test installs the two packages where they are missing (it needs root and Debian's package registry;
+without either it is skipped, saying why), starts munged, slurmctld and slurmd on this machine, runs the
+test profile through `profiles/slurm` (adapted to a 2-CPU node without GPUs or accounting), and checks the
+outputs equal those of a local run.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import TEST_PROFILE, snakemake_cmd
+from test_resilience import outputs
+
+from flowmo.config import REPO_ROOT
+
+SLURM_CONF = """\
+ClusterName=flowmo
+SlurmctldHost=localhost
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+AccountingStorageType=accounting_storage/none
+JobAcctGatherType=jobacct_gather/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core_Memory
+SchedulerType=sched/backfill
+MinJobAge=600
+ReturnToService=2
+StateSaveLocation={d}/state
+SlurmdSpoolDir={d}/spool
+SlurmctldPidFile={d}/slurmctld.pid
+SlurmdPidFile={d}/slurmd.pid
+SlurmctldLogFile={d}/slurmctld.log
+SlurmdLogFile={d}/slurmd.log
+SlurmctldPort=16817
+SlurmdPort=16818
+NodeName=localhost CPUs=2 RealMemory=12000 State=UNKNOWN
+PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+"""
+
+
+def _install():
+    if all(shutil.which(t) for t in ("slurmctld", "slurmd", "sbatch", "squeue", "munged")):
+        return
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        pytest.skip("SLURM test skipped: slurm-wlm and munge are not installed and this user cannot apt-get them")
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "slurm-wlm", "munge"]):
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        if proc.returncode != 0:
+            pytest.skip(f"SLURM test skipped: `{' '.join(cmd)}` failed: {proc.stderr.strip()[-300:]}")
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    _install()
+    d = tmp_path_factory.mktemp("slurm")
+    for sub in ("state", "spool"):
+        (d / sub).mkdir()
+    # at the default path: srun inside a batch job reads /etc/slurm/slurm.conf (SLURM_CONF is not passed on)
+    conf = Path("/etc/slurm/slurm.conf")
+    backup = conf.read_bytes() if conf.exists() else None
+    conf.parent.mkdir(parents=True, exist_ok=True)
+    conf.write_text(SLURM_CONF.format(d=d))
+    env = dict(os.environ, SLURM_CONF=str(conf))
+    started = []
+    if subprocess.run(["pgrep", "-x", "munged"], capture_output=True).returncode != 0:
+        os.makedirs("/run/munge", exist_ok=True)
+        shutil.chown("/run/munge", "munge", "munge")
+        subprocess.run(["runuser", "-u", "munge", "--", "/usr/sbin/munged"], check=True)
+        started.append("munged")
+    subprocess.run(["/usr/sbin/slurmctld", "-f", str(conf)], check=True, env=env)
+    subprocess.run(["/usr/sbin/slurmd", "-f", str(conf)], check=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        out = subprocess.run(["sinfo", "-h", "-o", "%T"], capture_output=True, text=True, env=env).stdout
+        if out.strip() in ("idle", "mixed", "allocated"):
+            break
+        time.sleep(0.5)
+    else:
+        pytest.fail(f"the SLURM node did not come up: {(d / 'slurmctld.log').read_text()[-2000:]}")
+    yield env, d
+    subprocess.run(["scancel", "--user", "root"], env=env, capture_output=True)
+    for pid_file in ("slurmd.pid", "slurmctld.pid"):
+        try:
+            os.kill(int((d / pid_file).read_text()), signal.SIGTERM)
+        except (OSError, ValueError):
+            pass
+    if "munged" in started:
+        subprocess.run(["pkill", "-x", "munged"])
+    if backup is None:
+        conf.unlink()
+    else:
+        conf.write_bytes(backup)
+
+
+def local_profile(d):
+    """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs, no accounting."""
+    prof = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())
+    prof["set-threads"] = {rule: min(n, 2) for rule, n in prof["set-threads"].items()}
+    for res in prof["set-resources"].values():
+        res.pop("gres", None)
+        res["mem_mb"] = min(res["mem_mb"], 4000)
+    # fewer, larger submissions than on a real cluster: each stage's jobs in one (the profile's own groups stay)
+    stages = {"train": ["train_flowmo", "train_lewm", "train_rssm", "train_tdmpc2", "count_params"],
+              "evaluation": ["evaluate_flowmo", "evaluate_lewm", "evaluate_rssm", "evaluate_tdmpc2", "ablation",
+                             "probes", "gather_prediction"]}
+    for group, rules in stages.items():
+        prof["groups"].update(dict.fromkeys(rules, group))
+        prof["group-components"][group] = len(rules)
+    prof["group-components"].update({"los_cells": 16, "learned_cells": 16})
+    prof.update({"slurm-status-command": "squeue", "slurm-no-account": True, "latency-wait": 5, "jobs": 8,
+                 "slurm-logdir": str(d / "logs"), "slurm-keep-successful-logs": True,
+                 "slurm-init-seconds-before-status-checks": 2, "seconds-between-status-checks": 2})
+    out = d / "profile"
+    out.mkdir(exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(prof))
+    return out
+
+
+def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(cluster, workdir, tmp_path):
+    env, d = cluster
+    wd = tmp_path / "wd"
+    wd.mkdir()
+    cmd = snakemake_cmd(wd, "all", "--configfile", str(TEST_PROFILE), "--profile", str(local_profile(d)))
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-5000:]
+    submissions = {p.relative_to(d / "logs").parts[0] for p in (d / "logs").rglob("*.log")}
+    assert {"rule_generate_dataset", "rule_summarize_plan"} <= submissions, "the jobs ran as SLURM jobs"
+    assert any(name.startswith("group_") for name in submissions), "grouped jobs went as one submission"
+    slurm, local = outputs(wd), outputs(workdir)
+    assert set(slurm) == set(local)
+    differ = [k for k in local if slurm[k] != local[k]]
+    assert not differ, f"outputs differ between the SLURM and the local run: {differ}"
