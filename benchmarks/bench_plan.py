@@ -18,12 +18,12 @@ import torch
 from torch import nn
 
 from flowmo.config import default_config
-from flowmo.models import build
-from flowmo.plan.planner import CEMPlanner, PlannerSettings
+from flowmo.models import build, model_section
+from flowmo.plan.cell import planner_settings
+from flowmo.plan.planner import CEMPlanner
 from flowmo.plan.predictor import ModelPredictor
 from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
-from flowmo.train import model_section
 
 
 def main():
@@ -74,7 +74,8 @@ def main():
     state = np.zeros((E, 9))
     state[:, :3] = np.stack([t.start for t in insts])
     pred.observe(state)
-    settings = PlannerSettings(candidates=N, horizon=H, iterations=args.iterations, elites=max(1, N // 8))
+    settings, _ = planner_settings({**cfg["plan"]["planner"], "candidates": N, "horizon": H,
+                                     "iterations": args.iterations, "elites": max(1, N // 8)})
     planner = CEMPlanner(settings, np.zeros(E, dtype=bool), rng)
     planner.plan(pred, tracker.goals, tracker.idx, tracker.n_goals)
     t = time.perf_counter()

@@ -1,29 +1,37 @@
 """By-hand speed benchmark of the clean renderer ``flowmo.render`` (not a test).
 
-Compares frames/s at 160 x 160 (the paper profile) and at ``--size`` of
+Compares frames/s at each of ``--sizes`` (default 32, 64 and 160 = the paper profile) of
 
 * flowmo.render, batched and chunked: numpy poses in (numpy out), torch poses in
   (torch out, on --device), one boat and a per-frame mix of both boats;
+* optionally the same three cases of a baseline renderer module loaded from a
+  file (``--baseline``, e.g. an older ``render.py`` from git), timed in the same
+  run, for before/after numbers taken under the same machine load;
 * the PIL ImageDraw reference: per frame one ``Image.new`` and one unsmoothed
   ``ImageDraw.polygon`` of the same hull, (a) with the vertex pixel coordinates
   precomputed outside the timed loop (draw only), (b) with the pose -> vertex
   transform done per frame in the loop, (c) as (b) plus copying each frame into
-  an (N, S, S, 3) uint8 array, i.e. the same output as flowmo.render gives.
+  a fresh (N, S, S, 3) uint8 array per call, i.e. the same output as
+  flowmo.render gives.
 
-Each timing is the best of --repeats runs after --warmup untimed runs; the
-median is printed in brackets.  flowmo.render returns a fresh (N, S, S, 3) array
-(1.5 GB for 20,000 frames at 160), so its time includes the page faults of new
-memory; in a VM that hands freed memory back to the host (free page reporting)
-some calls touch memory the host must map again and run many times slower,
-which shows in the median.  PIL's loop reuses one cache-resident image.  Example:
+Every call that returns frames allocates a fresh output, as a user calls it
+(nothing reuses a preallocated output), so its time includes the page faults of
+new memory (1.5 GB for 20,000 frames at 160); in a VM that hands freed memory
+back to the host (free page reporting) some calls touch memory the host must map
+again and run many times slower, which shows in the median.  PIL's loop reuses
+one cache-resident image.  Each case gets --warmup untimed runs; then the cases
+take turns, --repeats rounds, so load changes hit all of them alike.  Reported:
+frames/s of the best run (median in brackets).  Example (before/after):
 
-    PYTHONPATH=src python benchmarks/bench_render.py --n 20000 --size 64 --threads 2
+    git show HEAD:src/flowmo/render.py > /tmp/render_before.py
+    PYTHONPATH=src python benchmarks/bench_render.py --n 4000 --threads 2 --baseline /tmp/render_before.py
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import importlib.util
 import math
 import platform
 import time
@@ -36,21 +44,31 @@ from flowmo.render import HULL_COLORS, WATER, WORLD, render
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
 
-def best_time(fn, repeats: int, warmup: int = 2, sync=None) -> tuple[float, float]:
-    """(best, median) seconds of ``fn()`` over ``repeats`` runs after ``warmup`` untimed runs."""
-    for _ in range(warmup):
-        fn()
-    times = []
+def time_cases(cases, repeats: int, warmup: int) -> dict[str, list[float]]:
+    """Seconds of each ``(name, fn, sync)`` case's calls: ``warmup`` untimed calls each, then ``repeats`` rounds."""
+    for _, fn, _ in cases:
+        for _ in range(warmup):
+            fn()
+    times = {name: [] for name, _, _ in cases}
     for _ in range(repeats):
-        if sync:
-            sync()
-        t0 = time.perf_counter()
-        out = fn()
-        if sync:
-            sync()
-        times.append(time.perf_counter() - t0)
-        del out
-    return min(times), float(np.median(times))
+        for name, fn, sync in cases:
+            if sync:
+                sync()
+            t0 = time.perf_counter()
+            out = fn()
+            if sync:
+                sync()
+            times[name].append(time.perf_counter() - t0)
+            del out
+    return times
+
+
+def load_renderer(path: str):
+    """The ``render`` function of the renderer module in file ``path``."""
+    spec = importlib.util.spec_from_file_location("flowmo_render_baseline", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.render
 
 
 def pil_vertices(poses: np.ndarray, boat: str, size: int) -> list[list[tuple[float, float]]]:
@@ -72,7 +90,8 @@ def pil_draw_only(verts, size: int, boat: str):
     return im
 
 
-def pil_with_transform(poses_list, size: int, boat: str, into: np.ndarray | None = None):
+def pil_with_transform(poses_list, size: int, boat: str, fresh_out: bool = False):
+    into = np.empty((len(poses_list), size, size, 3), dtype=np.uint8) if fresh_out else None
     hull = MORPHOLOGIES[boat].hull.tolist()
     water, fill = tuple(WATER), tuple(HULL_COLORS[boat])
     k = size / WORLD
@@ -89,12 +108,13 @@ def pil_with_transform(poses_list, size: int, boat: str, into: np.ndarray | None
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000, help="frames per timed call")
-    ap.add_argument("--size", type=int, default=64, help="second image size to time (160 is always timed)")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 160], help="image sizes to time")
     ap.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
     ap.add_argument("--repeats", type=int, default=7, help="timed runs per case (best is reported)")
     ap.add_argument("--warmup", type=int, default=2, help="untimed runs per case before timing")
     ap.add_argument("--boat", default="twin", choices=BOATS)
     ap.add_argument("--device", default="cpu", help="device of the torch-in path (cpu, cuda)")
+    ap.add_argument("--baseline", default=None, help="file of a renderer module to time alongside (before/after)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
 
@@ -107,36 +127,47 @@ def main(argv=None) -> None:
     mixed = rng.integers(0, len(BOATS), n)
     poses_t = torch.from_numpy(poses).to(device)
     poses_list = poses.tolist()
+    renderers = [("flowmo", render)]
+    if args.baseline:
+        renderers.append(("baseline", load_renderer(args.baseline)))
     print(f"flowmo.render benchmark: N={n} poses, boat={args.boat}, torch threads={torch.get_num_threads()}, "
           f"torch {torch.__version__}, numpy {np.__version__}, {platform.processor() or platform.machine()}, "
-          f"torch-in device={device}")
-    print(f"frames/s = N / best of {args.repeats} timed runs (median in brackets)")
+          f"torch-in device={device}" + (f", baseline={args.baseline}" if args.baseline else ""))
+    print(f"frames/s = N / best of {args.repeats} timed runs (median in brackets); a fresh output per call")
 
-    sizes = [160] + ([args.size] if args.size != 160 else [])
-    for size in sizes:
+    for size in args.sizes:
         print(f"size {size} x {size}:")
         verts = pil_vertices(poses, args.boat, size)
-        out = np.empty((n, size, size, 3), dtype=np.uint8)
-        cases = [
-            ("flowmo numpy in -> numpy out", functools.partial(render, poses, args.boat, size), None),
-            (f"flowmo torch in ({device}) -> torch out", functools.partial(render, poses_t, args.boat, size), sync),
-            ("flowmo numpy in, per-frame mixed boats", functools.partial(render, poses, mixed, size), None),
+        cases, ours = [], []
+        for tag, fn in renderers:
+            mine = [
+                (f"{tag} numpy in -> numpy out", functools.partial(fn, poses, args.boat, size), None),
+                (f"{tag} torch in ({device}) -> torch out", functools.partial(fn, poses_t, args.boat, size), sync),
+                (f"{tag} numpy in, per-frame mixed boats", functools.partial(fn, poses, mixed, size), None),
+            ]
+            cases += mine
+            ours.append([name for name, _, _ in mine])
+        refs = [
             ("PIL ref: draw only (vertices precomputed)", functools.partial(pil_draw_only, verts, size, args.boat),
              None),
             ("PIL ref: + per-frame vertex transform",
              functools.partial(pil_with_transform, poses_list, size, args.boat), None),
             ("PIL ref: + transform + copy into (N,S,S,3)",
-             functools.partial(pil_with_transform, poses_list, size, args.boat, out), None),
+             functools.partial(pil_with_transform, poses_list, size, args.boat, True), None),
         ]
-        fps = {}
-        for name, fn, fn_sync in cases:
-            best, med = best_time(fn, args.repeats, args.warmup, fn_sync)
-            fps[name] = n / best
-            print(f"  {name:<44s} {n / best:>12,.0f}   ({n / med:,.0f})")
-        refs = [name for name, _, _ in cases[3:]]
-        for name, _, _ in cases[:2]:
-            ratios = ";  ".join(f"{fps[name] / fps[r]:.2f}x {r.removeprefix('PIL ref: ')}" for r in refs)
+        cases += refs
+        times = time_cases(cases, args.repeats, args.warmup)
+        fps = {name: n / min(t) for name, t in times.items()}
+        for name, _, _ in cases:
+            print(f"  {name:<46s} {fps[name]:>12,.0f}   ({n / float(np.median(times[name])):,.0f})")
+        for name in ours[0]:
+            ratios = ";  ".join(f"{fps[name] / fps[r]:.2f}x {r.removeprefix('PIL ref: ')}" for r, _, _ in refs)
             print(f"  ratio {name} over PIL ref: {ratios}")
+        if len(ours) > 1:
+            pairs = zip(*ours, strict=True)
+            ratios = ";  ".join(f"{fps[a] / fps[b]:.2f}x {a.removeprefix('flowmo ')}" for a, b in pairs)
+            print(f"  ratio flowmo over baseline: {ratios}")
+
 
 if __name__ == "__main__":
     main()

@@ -15,19 +15,24 @@ import argparse
 import functools
 import time
 
+import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import Dataset, build_episodes
+from flowmo.device import resolve_device
 from flowmo.models import MODELS, build
-from flowmo.train import batch_windows, model_section, resolve_device, train_step
+from flowmo.train import batch_windows, model_section, train_step
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
 
 def _step(model, opt, batcher, pool, batch, seed, w, k):
     """One training step exactly as flowmo.train runs it; returns its number of distinct frames."""
-    return train_step(model, opt, batcher, batch_windows(pool, k, batch, seed), w, 0.0)[3]
+    windows = batch_windows(pool, k, batch, seed)
+    train_step(model, opt, batcher, windows, w, 0.0)
+    frames = windows[:, 1:2] + np.asarray(model.offsets)[None, :]
+    return len(np.unique(windows[:, :1] * (batcher.steps + 1) + frames))
 
 
 def main():
@@ -46,7 +51,7 @@ def main():
     batch = args.batch or cfg["train"]["batch"]
     cols, _ = build_episodes(cfg, "train")
     ds = Dataset(None, {"n_episodes": args.episodes, "steps": cfg["data"]["steps"]}, cols)
-    device = resolve_device(cfg["train"]["device"])
+    device = resolve_device(cfg["train"]["device"], "train.device")
     horizon = cfg["windows"]["horizon"]
     batcher = WindowBatcher(ds, horizon, cfg["render"]["size"], device)
     windows = window_index(args.episodes, cfg["data"]["steps"], horizon)

@@ -1,3 +1,5 @@
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,21 +13,52 @@ SNAKEFILE = REPO_ROOT / "workflow" / "Snakefile"
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
 
 
+#: A workdir whose run came from a copy of the checkout names that copy in this file.
+REPO_MARK = ".flowmo-repo"
+
+
+def _repo(workdir: Path) -> Path:
+    mark = Path(workdir) / REPO_MARK
+    return Path(mark.read_text()) if mark.exists() else REPO_ROOT
+
+
 def snakemake_cmd(workdir: Path, *args) -> list:
-    return [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "--cores", "2", *args]
+    snakefile = _repo(workdir) / "workflow" / "Snakefile"
+    return [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), "--cores", "2", *args]
+
+
+def snakemake_env(workdir: Path) -> dict:
+    """The environment of a run: the package imported from the copy the workdir's run came from."""
+    return dict(os.environ, PYTHONPATH=str(_repo(workdir) / "src"))
 
 
 def snakemake(workdir: Path, *args, check=True):
-    proc = subprocess.run(snakemake_cmd(workdir, *args), capture_output=True, text=True)
+    proc = subprocess.run(snakemake_cmd(workdir, *args), capture_output=True, text=True, env=snakemake_env(workdir))
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
 
 
+def checkout_copy(dst: Path) -> Path:
+    """A copy of the checkout's files (what git tracks, and what it does not ignore): tests that edit the code
+    edit a copy, never the checkout."""
+    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=REPO_ROOT,
+                            capture_output=True, check=True).stdout.decode().split("\0")
+    for rel in filter(None, listed):
+        src = REPO_ROOT / rel
+        if src.is_file():
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst / rel)
+    return dst
+
+
 @pytest.fixture(scope="session")
 def workdir(tmp_path_factory):
-    """One uninterrupted `snakemake all` of the test profile, shared by the workflow tests."""
+    """One uninterrupted `snakemake all` of the test profile, shared by the workflow tests, run from a copy of
+    the checkout (so a test may edit the copy's code)."""
+    repo = checkout_copy(tmp_path_factory.mktemp("checkout"))
     wd = tmp_path_factory.mktemp("workflow")
+    (wd / REPO_MARK).write_text(str(repo))
     proc = snakemake(wd, "all", "--configfile", str(TEST_PROFILE))
     (wd / "run.out").write_text(proc.stdout)
     return wd

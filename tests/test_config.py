@@ -5,7 +5,7 @@ import copy
 import pytest
 import yaml
 
-from flowmo.config import DEFAULT_CONFIG_PATH, REPO_ROOT, SCHEMA_PATH, ConfigError, load, merge, validate
+from flowmo.config import DEFAULT_CONFIG_PATH, REPO_ROOT, ConfigError, load, merge, validate
 
 
 @pytest.mark.parametrize("profile", ["config.yaml", "paper.yaml", "test.yaml"])
@@ -53,23 +53,54 @@ def test_bad_config_is_refused_naming_the_key(cfg, path, value, delete, message)
         validate(_mutate(cfg, path, value, delete))
 
 
-def test_sections_are_validated_alone(cfg):
-    validate({"seed": 1, "sim": cfg["sim"]}, sections=("seed", "sim"))
-    with pytest.raises(ConfigError, match="missing config key sim"):
-        validate({"seed": 1}, sections=("seed", "sim"))
-    with pytest.raises(ConfigError, match="unknown config key.*data"):
-        validate({"seed": 1, "sim": cfg["sim"], "data": cfg["data"]}, sections=("seed", "sim"))
+def test_job_config_holds_exactly_what_the_stage_reads(cfg):
+    from flowmo.stages import STAGES, job_config
+
+    job = job_config(cfg, "train", model="lewm")
+    assert set(job) == {"seed", "render", "windows", "models", "train"}
+    assert set(job["models"]) == {"encoder_channels", "head_hidden", "lewm"}, "only this model's architecture"
+    los = job_config(cfg, "plan_cell_los", method="pid_los", boat="twin", task="reach", flow="none")
+    assert los == {"plan": {"episodes": cfg["plan"]["episodes"]}, "seed": cfg["seed"], "sim": los["sim"]}
+    c = copy.deepcopy(cfg)
+    c["plan"]["overrides"] = {"rssm": {"candidates": 96}}
+    learned = {m: job_config(c, "plan_cell_learned", method=m, boat="twin", task="reach", flow="none")
+               for m in ("rssm", "flowmo")}
+    assert learned["rssm"]["plan"]["planner"]["candidates"] == 96, "a method's overrides are merged in"
+    assert learned["flowmo"]["plan"]["planner"] == cfg["plan"]["planner"], "and only into its own cells"
+    assert "overrides" not in learned["rssm"]["plan"] and "tasks" not in learned["rssm"]["plan"]
+    assert list(job_config(cfg, "generate_dataset", split="train")) == ["data", "seed", "sim"], "sorted keys"
+    with pytest.raises(ValueError, match="model 'mpc' is not one of"):
+        job_config(cfg, "train", model="mpc")
+    for name, st in STAGES.items():  # every stage's paths exist in the default config
+        ids = {k: {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach",
+                   "flow": "none"}[k] for k in st.ids}
+        job_config(cfg, name, **ids)
 
 
-def test_snakemake_schema_validation_names_the_key(cfg):
-    from snakemake.exceptions import WorkflowError
-    from snakemake.utils import validate as sm_validate
+def test_run_config_is_named_by_its_content_and_refused_when_damaged(cfg, tmp_path):
+    from flowmo.config import read_run_config, write_run_config
 
-    sm_validate(copy.deepcopy(cfg), str(SCHEMA_PATH))
-    with pytest.raises(WorkflowError, match="'render' is a required property"):
-        sm_validate(_mutate(cfg, ["render"], delete=True), str(SCHEMA_PATH))
-    with pytest.raises(WorkflowError, match="'masss' was unexpected"):
-        sm_validate(_mutate(cfg, ["sim", "boats", "twin", "masss"], [1, 2]), str(SCHEMA_PATH))
+    path = write_run_config(cfg, tmp_path)
+    assert read_run_config(path) == cfg
+    assert write_run_config(cfg, tmp_path) == path, "the same config, the same file"
+    other = copy.deepcopy(cfg)
+    other["seed"] += 1
+    assert write_run_config(other, tmp_path) != path
+    path.write_text(path.read_text().replace('"seed":', '"seed": 1, "x":'))
+    with pytest.raises(ConfigError, match="does not match its name"):
+        read_run_config(path)
+
+
+def test_schema_names_the_same_boats_tasks_flows_and_models_as_flowmo_names():
+    from flowmo.config import _schema
+    from flowmo.names import BOATS, FLOW_FAMILIES, MODELS, TASKS
+
+    props = _schema()["properties"]
+    assert tuple(props["sim"]["properties"]["boats"]["required"]) == BOATS
+    assert tuple(props["data"]["properties"]["flow_families"]["required"]) == FLOW_FAMILIES
+    assert tuple(props["plan"]["properties"]["tasks"]["items"]["enum"]) == TASKS
+    assert tuple(props["plan"]["properties"]["flows"]["items"]["enum"]) == FLOW_FAMILIES
+    assert tuple(props["plan"]["properties"]["overrides"]["properties"]) == MODELS
 
 
 def test_merge_is_recursive():

@@ -4,9 +4,10 @@ import copy
 
 import numpy as np
 import pytest
+import torch
 
 from flowmo.config import REPO_ROOT, load
-from flowmo.data import generate_dataset, load_dataset
+from flowmo.data import load_dataset
 from flowmo.evaluate import (
     ablation,
     bootstrap,
@@ -17,7 +18,6 @@ from flowmo.evaluate import (
     position_error,
 )
 from flowmo.probes import fit_probe, run_probes
-from flowmo.train import train
 
 
 @pytest.fixture(scope="module")
@@ -26,14 +26,10 @@ def cfg():
 
 
 @pytest.fixture(scope="module")
-def setup(cfg, tmp_path_factory):
-    root = tmp_path_factory.mktemp("eval")
-    data = {s: generate_dataset(cfg, s, root / s, log=lambda m: None) for s in ("train", "test")}
-    models = {}
-    for m in ("flowmo", "lewm"):
-        train(m, cfg, data["train"], root / f"{m}.pt", root / f"{m}.csv", root / "ckpt", log=lambda x: None)
-        models[m] = root / f"{m}.pt"
-    return data, models
+def setup(workdir):
+    """The test profile's datasets and two of its trained models, from the workflow run the suite shares."""
+    res = workdir / "results"
+    return {s: res / "data" / s for s in ("train", "test")}, {m: res / "models" / f"{m}.pt" for m in ("flowmo", "lewm")}
 
 
 def pose(x, y, psi, scale=1.0):
@@ -79,6 +75,8 @@ def test_probes_recover_a_planted_signal_and_not_noise():
     assert fit_probe(x[:200], y[:200], x[200:], y[200:], alphas) > 0.95
     noise = rng.standard_normal((400, 2))
     assert abs(fit_probe(x[:200], noise[:200], x[200:], noise[200:], alphas)) < 0.05
+    half = x[:, :1] + rng.standard_normal((400, 1))  # signal and noise of equal variance: R^2 = 1/2
+    assert 0.35 < fit_probe(x[:200], half[:200], x[200:], half[200:], alphas) < 0.65
 
 
 def test_evaluation_windows_come_from_the_test_split(cfg, setup):
@@ -114,10 +112,95 @@ def test_ablation_contexts(cfg, setup, tmp_path):
         ablation(cfg, models["lewm"], data["test"], tmp_path / "x.csv", log=lambda m: None)
 
 
+class _WindowIds:
+    """A batcher that hands the model each window's row number in place of its frames (targets stay real)."""
+
+    def __init__(self, batcher, windows):
+        self.inner, self.row = batcher, {tuple(w): i for i, w in enumerate(windows.tolist())}
+
+    def batch(self, windows, offsets):
+        b = self.inner.batch(windows, offsets)
+        b["frames"] = torch.tensor([self.row[tuple(w)] for w in windows.tolist()])
+        return b
+
+
+class _PlantedContext:
+    """A FlowMo-WM stand-in whose context c_t is the window's true pose trajectory: with its own context it
+    predicts exactly; with c_t = 0 it predicts the origin; with another window's, that window's poses."""
+
+    offsets = (0,)
+
+    def __init__(self, targets):
+        self.targets = torch.as_tensor(targets, dtype=torch.float32)
+
+    def encode(self, frames, index, hist_actions):
+        c = self.targets[frames].flatten(1)
+        return torch.zeros(len(c), 1), c
+
+    def rollout(self, state, fut_actions, context="inferred"):
+        z, c = state
+        c = torch.zeros_like(c) if context == "zero" else c
+        return c.view(len(c), -1, 4), {}
+
+
+def test_context_ablation_on_planted_context_gives_the_known_errors(cfg, setup):
+    from flowmo.evaluate import context_ablation
+    from flowmo.windows import WindowBatcher
+
+    ds = load_dataset(setup[0]["test"])
+    windows = eval_windows(ds, cfg)
+    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
+    target = batcher.batch(windows, (0,))["target"].double().numpy()  # (N, H+1, 4)
+    rows = context_ablation(_PlantedContext(target), _WindowIds(batcher, windows), windows, cfg, log=lambda m: None)
+    got = {(r[0], r[1], r[2]): float(r[3]) for r in rows}
+    perm = derangement(len(windows), cfg["seed"])
+    expect = {"inferred": np.zeros(target.shape[:2]),
+              "zero": np.linalg.norm(target[..., :2], axis=-1) * 10,
+              "shuffled": np.linalg.norm(target[..., :2] - target[perm][..., :2], axis=-1) * 10}
+    for context, err in expect.items():
+        for h in range(1, cfg["windows"]["horizon"] + 1):
+            assert got[(context, h, "position")] == pytest.approx(err[:, h].mean(), abs=2e-6), (context, h)
+    assert got[("inferred", 1, "heading")] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_perfect_predictor_scores_zero_at_every_horizon(cfg, setup):
+    """The targets of horizon h are the states h steps after the window's time: the horizons line up."""
+    from flowmo.evaluate import metric_rows
+    from flowmo.windows import WindowBatcher, pose_targets
+
+    ds = load_dataset(setup[0]["test"])
+    windows = eval_windows(ds, cfg)
+    H = cfg["windows"]["horizon"]
+    target = WindowBatcher(ds, H, cfg["render"]["size"]).batch(windows, (0,))["target"].double().numpy()
+    ep, t = windows[:, 0], windows[:, 1]
+    perfect = pose_targets(ds["states"][ep[:, None], t[:, None] + np.arange(H + 1)])  # straight from the states
+    rows = metric_rows("perfect", perfect, target, ep, cfg, "perfect")
+    assert len(rows) == 2 * H and {r[1] for r in rows} == set(range(1, H + 1))
+    assert all(float(r[3]) < 1e-5 for r in rows), [r for r in rows if float(r[3]) >= 1e-5][:3]
+    late = pose_targets(ds["states"][ep[:, None], t[:, None] + np.arange(1, H + 2)])  # one step off
+    assert all(float(r[3]) > 0 for r in metric_rows("late", late, target, ep, cfg, "late") if r[2] == "position")
+
+
+def test_probe_targets_are_the_simulators_values(cfg, setup):
+    from flowmo.probes import probe_targets
+    from flowmo.sim.episodes import sample_episode
+
+    ds = load_dataset(setup[0]["test"])
+    windows = eval_windows(ds, cfg)[:40]
+    targets = probe_targets(ds, windows)
+    for i, (ep, t) in enumerate(windows):
+        spec = sample_episode(cfg["seed"], "test", int(ep), cfg["sim"], cfg["data"])  # the episode, drawn anew
+        x, y, _, u, v, r = ds["states"][ep, t, :6]
+        np.testing.assert_allclose(targets["momentum"][i], [u, v, r])
+        np.testing.assert_allclose(targets["local_flow"][i], spec.flow.velocity([x, y]), atol=1e-9)
+        along = spec.flow.velocity(ds["states"][ep, :, :2])  # the flow at every state of the episode
+        np.testing.assert_allclose(targets["drift"][i], along.mean(0), atol=1e-9)
+
+
 def test_probe_table(cfg, setup, tmp_path):
     data, models = setup
     c = copy.deepcopy(cfg)
-    out = run_probes(c, models, data["test"], tmp_path / "probes.csv", log=lambda m: None)
+    out = run_probes(c, data["test"], tmp_path / "probes.csv", log=lambda m: None, **models)
     rows = [r.split(",") for r in out.read_text().splitlines()]
     assert rows[0] == ["model", "features", "target", "r2", "n_fit", "n_score"]
     feats = {(r[0], r[1]) for r in rows[1:]}

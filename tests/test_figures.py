@@ -60,7 +60,7 @@ def synthetic_results(root, flowmo_pos=(0.15, 0.34), shuffled=(0.56, 1.1), flowm
                     cells.append(_write(root / f"plan/{m}/{b}/{t}/{f}.csv",
                                         ["method", "boat", "task", "flow", "episode", "success", "final_distance",
                                          "energy", "steps"], lines))
-    summarize(cells, root / "plan/summary.csv")
+    summarize(*cells, summary=root / "plan/summary.csv")
     return {"prediction_summary": summ, "ablation": abl, "probes": probes, "plan_summary": root / "plan/summary.csv",
             "params": params, "prediction": pred}
 
@@ -143,9 +143,9 @@ def test_qualitative_rollouts_from_cell_trajectories(tmp_path):
             # a LOS execution stands in for FlowMo-WM's: the figure only reads the trajectories file
             write_cell(cfg, "oracle_los", b, t, flows[t], tmp_path / f"{b}{t}.csv", tmp_path / f"{b}{t}.npz",
                        log=lambda m: None)
-            traj[(b, t)] = tmp_path / f"{b}{t}.npz"
+            traj[f"{b}/{t}"] = tmp_path / f"{b}{t}.npz"
     for k in "ab":
-        qualitative_rollouts.build(traj, cfg, tmp_path / f"q{k}.pdf", tmp_path / f"q{k}.png")
+        qualitative_rollouts.build(cfg, tmp_path / f"q{k}.pdf", tmp_path / f"q{k}.png", **traj)
     assert (tmp_path / "qa.png").read_bytes() == (tmp_path / "qb.png").read_bytes()
 
 
@@ -205,16 +205,57 @@ def test_claims_check_flips_with_the_planted_data(tmp_path):
     assert bad["params_matched"] == "yes" and bad["twin_more_flow_sensitive"] == "yes"
 
 
+#: For every claim of the claims check, a change of the planted values that must turn its verdict to "no".
+CLAIM_FLIPS = {
+    "lowest_pos20": lambda v: v.update({"pos@20:flowmo": 9.0}),
+    "lowest_pos60": lambda v: v.update({"pos@60:flowmo": 9.0}),
+    "lowest_heading60": lambda v: v.update({"heading@60:flowmo": 9.0}),
+    "gain_pos20": lambda v: v.update({"pos@20:gain_pct": -3.0}),
+    "gain_pos60": lambda v: v.update({"pos@60:gain_pct": -3.0}),
+    "zero_raises_pos20": lambda v: v.update({"ablation:zero:pos@20": v["ablation:inferred:pos@20"] - 0.01}),
+    "zero_raises_pos60": lambda v: v.update({"ablation:zero:pos@60": v["ablation:inferred:pos@60"] - 0.01}),
+    "shuffled_raises_pos20": lambda v: v.update({"ablation:shuffled:pos@20": v["ablation:inferred:pos@20"] - .01}),
+    "shuffled_raises_pos60": lambda v: v.update({"ablation:shuffled:pos@60": v["ablation:inferred:pos@60"] - .01}),
+    "shuffled_worst_pos20": lambda v: v.update({"ablation:shuffled:pos@20": v["ablation:zero:pos@20"] - 0.001}),
+    "shuffled_worst_pos60": lambda v: v.update({"ablation:shuffled:pos@60": v["ablation:zero:pos@60"] - 0.001}),
+    "momentum_decodable": lambda v: v.update({"probe:flowmo:z+c:momentum": 0.05}),
+    "local_flow_near_zero": lambda v: v.update({"probe:flowmo:z+c:local_flow": 0.5}),
+    "drift_near_zero": lambda v: v.update({"probe:flowmo:z+c:drift": 0.5}),
+    "best_learned_planner_twin": lambda v: v.update({"plan:flowmo:twin:success_pct": 0.0}),
+    "best_learned_planner_triangle": lambda v: v.update({"plan:flowmo:triangle:success_pct": 0.0}),
+    "best_learned_planner": lambda v: v.update({"plan:flowmo:success_pct": 0.0}),
+    "twin_more_flow_sensitive": lambda v: v.update({"plan:twin:flow_spread": v["plan:triangle:flow_spread"]}),
+    "params_matched": lambda v: v.update({"params:spread_pct": 1.5}),
+}
+
+
+def test_every_claim_verdict_flips_on_planted_values(tmp_path):
+    import copy
+
+    from flowmo.figures.claims import check
+    from flowmo.figures.numbers import collect
+
+    res = synthetic_results(tmp_path)
+    good = collect(**{k: v for k, v in res.items() if k != "prediction"})
+    verdicts = {r["id"]: r["holds"] for r in check(good)}
+    assert set(verdicts) == set(CLAIM_FLIPS), "every claim has a planted flip (and no flip names a lost claim)"
+    assert all(v == "yes" for v in verdicts.values()), verdicts
+    for cid, flip in CLAIM_FLIPS.items():
+        v = copy.deepcopy(good)
+        flip(v)
+        assert {r["id"]: r["holds"] for r in check(v)}[cid] == "no", f"{cid} does not turn to no on planted data"
+
+
 def test_figure_command_refuses_bad_inputs(tmp_path):
     from flowmo.cli import main
 
     (tmp_path / "s.csv").write_text("method,boat\nflowmo,twin\n")
-    assert main(["figure", "failure_by_flow", f"--in=summary={tmp_path}/s.csv", f"--out=pdf={tmp_path}/f.pdf",
+    assert main(["fig-failure-by-flow", f"--in=summary={tmp_path}/s.csv", f"--out=pdf={tmp_path}/f.pdf",
                  f"--out=png={tmp_path}/f.png"]) == 2
     assert not (tmp_path / "f.pdf").exists()
-    assert main(["figure", "failure_by_flow", f"--in=summary={tmp_path}/missing.csv", f"--out=pdf={tmp_path}/f.pdf",
+    assert main(["fig-failure-by-flow", f"--in=summary={tmp_path}/missing.csv", f"--out=pdf={tmp_path}/f.pdf",
                  f"--out=png={tmp_path}/f.png"]) == 2
-    assert main(["figure", "failure_by_flow", "--in", "summary", f"--out=pdf={tmp_path}/f.pdf"]) == 2
+    assert main(["fig-failure-by-flow", "--in", "summary", f"--out=pdf={tmp_path}/f.pdf"]) == 2
 
 
 def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys):
@@ -224,6 +265,7 @@ def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys):
 
     if shutil.which("latexmk"):
         pytest.skip("latexmk is installed here; the workflow builds the PDF")
-    assert main(["build-paper", "--tex", str(REPO_ROOT / "paper/flowmo-wm.tex"), "--out", str(tmp_path / "p.pdf")]) == 2
+    tex = REPO_ROOT / "paper/flowmo-wm.tex"
+    assert main(["paper", "--in", f"tex={tex}", "--out", f"pdf={tmp_path / 'p.pdf'}"]) == 2
     assert "latexmk is not installed" in capsys.readouterr().err
     assert not (tmp_path / "p.pdf").exists()

@@ -51,6 +51,13 @@ def test_every_rule_has_log_benchmark_and_conda():
                 assert directive in body, f"{smk.name}: a rule lacks {directive}\n{body[:300]}"
 
 
+def test_the_rules_conda_env_holds_the_runtime_only():
+    text = (REPO_ROOT / "workflow" / "envs" / "flowmo.yaml").read_text()
+    pins = {line.strip().lstrip("- ").split("==")[0].lower() for line in text.splitlines() if "==" in line}
+    assert {"torch", "snakemake", "numpy"} <= pins
+    assert not pins & {"pytest", "ruff", "black", "snakefmt", "pluggy", "iniconfig"}, "development tools"
+
+
 def test_conda_env_is_generated_from_the_lock():
     from flowmo.condaenv import conda_env_text
 

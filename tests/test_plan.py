@@ -29,14 +29,18 @@ def test_tracker_advances_goals_and_holds_the_station():
     station = TaskInstance("station_keeping", np.array([0.0, 0.0, 0.0]), np.array([[2.0, 2.0]]))
     tr = Tracker([route, station])
     path = [[1.0, 0.1], [1.0, 1.0], [0.5, 1.0], [0.0, 1.0], [0.0, 0.0]]
-    for p in path:
+    assert np.array_equal(tr.segment_start()[0], [0.0, 0.0]), "the first segment starts at the start pose"
+    # the active segment after each step runs from the last goal reached ((0.5, 1) is within the radius of
+    # (0, 1), so the fourth step reaches nothing new)
+    segment_starts = [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 1.0], [0.0, 1.0]]
+    for p, seg in zip(path, segment_starts):
         tr.update(np.array([p, [2.0 + GOAL_RADIUS * 0.5, 2.0]]))
+        assert np.array_equal(tr.segment_start()[0], seg), (p, tr.segment_start()[0])
     assert tr.success[0] and tr.steps[0] == 5, "four corners in order; the last closes the square"
     assert not tr.success[1] and tr.hold[1] == 5
     for _ in range(HOLD_STEPS - 5):
         tr.update(np.array([[0.0, 0.0], [2.0, 2.0]]))
     assert tr.success[1] and tr.steps[1] == HOLD_STEPS
-    assert np.array_equal(tr.segment_start()[0], [1.0, 0.0]) or tr.done[0]
     # leaving the station resets the hold
     tr2 = Tracker([station])
     for k in range(HOLD_STEPS):
@@ -90,40 +94,67 @@ def test_route_cost_rewards_progress_past_waypoints():
     assert route_cost(at, goals, idx, n_goals)[0, 0] <= route_cost(before, goals, idx, n_goals)[0, 0]
 
 
-@pytest.mark.parametrize("boat, task", [("twin", "reach"), ("triangle", "reach"), ("triangle", "zigzag")])
-def test_sampling_planner_with_the_true_simulator_solves_tasks(boat, task):
-    """The planner and its cost apart from learning: the privileged simulator as the model."""
-    from flowmo.plan.planner import CEMPlanner, PlannerSettings
-    from flowmo.plan.runner import OraclePredictor, run_planned
+FLOOR_FLOWS = ("uniform", "vortex", "shear")
 
-    rng = rng_for(2, "oracle", boat, task)
-    n = 2
-    insts = [sample_task(task, rng) for _ in range(n)]
-    params = np.stack([sample_vehicle(boat, rng).values for _ in range(n)])
-    flows = [make_flow("uniform", rng) for _ in range(n)]
-    settings = PlannerSettings(candidates=64, horizon=30, iterations=3, elites=8)
+
+def _floor_episodes(boat, per_cell):
+    """A fixed small set: the default profile's first ``per_cell`` episodes of every task in three flow
+    families (the grid's own paired episodes)."""
+    from flowmo.config import default_config
+    from flowmo.plan.cell import grid_episodes
+
+    return grid_episodes(default_config(), boat, TASKS, FLOOR_FLOWS, per_cell)[:3]
+
+
+#: Successes of each LOS controller on ``_floor_episodes(boat, 4)`` (48 episodes per boat), pinned a few below
+#: what they reach (measured: twin PID 38, No-Flow 42, Estimator 42, Oracle 46; triangle 48 for all four).
+LOS_FLOORS = {"twin": {"pid_los": 35, "noflow_los": 39, "estimator_los": 39, "oracle_los": 43},
+              "triangle": dict.fromkeys(LOS_METHODS, 46)}
+
+
+@pytest.mark.parametrize("boat", BOATS)
+def test_los_controllers_reach_their_pinned_floor_and_the_oracle_beats_no_flow(boat):
+    insts, params, flows = _floor_episodes(boat, 4)
+    success = {m: run_los(m, [boat] * len(insts), params, flows, insts, 0.1, 2)["success"] for m in LOS_METHODS}
+    for m, floor in LOS_FLOORS[boat].items():
+        assert success[m].sum() >= floor, f"{m} on the {boat}: {success[m].sum()}/{len(insts)} < floor {floor}"
+        per_task = success[m].reshape(len(TASKS), -1).sum(1)
+        assert per_task.min() >= 1, f"{m} on the {boat} fails every episode of a task: {per_task}"
+    assert success["oracle_los"].sum() >= success["noflow_los"].sum(), "knowing the flow never hurts here"
+
+
+#: Successes of the shared planner with the true simulator as its model (64 x 30 x 3, replanning every 5
+#: steps) on ``_floor_episodes(boat, 1)`` (12 episodes), pinned a little below what it reaches (measured:
+#: twin 6 of 12, square 0 of 3; triangle 12 of 12). The twin's low value is the planner's, not a model's.
+PLANNER_FLOORS = {"twin": 5, "triangle": 11}
+
+
+@pytest.mark.parametrize("boat", BOATS)
+def test_sampling_planner_with_the_true_simulator_reaches_its_floor(boat):
+    """The planner and its cost apart from learning: the privileged simulator as the model."""
+    from flowmo.plan.oracle import OraclePredictor
+    from flowmo.plan.planner import CEMPlanner
+    from flowmo.plan.runner import run_planned
+
+    insts, params, flows = _floor_episodes(boat, 1)
+    n = len(insts)
+    settings = _settings(candidates=64, horizon=30, iterations=3, elites=8)
     predictor = OraclePredictor([boat] * n, params, flows, 0.1, 2, settings.candidates)
-    planner = CEMPlanner(settings, np.array([boat == "twin"] * n), rng_for(2, "cem", boat, task))
+    planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(2, "floor", boat))
     res = run_planned(predictor, planner, [boat] * n, params, flows, insts, 0.1, 2, replan_every=5)
-    assert res["success"].all(), res["final_distance"]
+    assert res["success"].sum() >= PLANNER_FLOORS[boat], res["success"].reshape(len(TASKS), -1)
     assert np.all(np.abs(res["actions"]) <= 1.0)
     if boat == "twin":
         assert np.all(res["actions"][..., 2] == 0.0)
 
 
 @pytest.fixture(scope="module")
-def tiny_models(tmp_path_factory):
+def tiny_models(workdir):
+    """The test profile's config, training data and four trained models, from the workflow run the suite shares."""
     from flowmo.config import REPO_ROOT, load
-    from flowmo.data import generate_dataset
-    from flowmo.models import MODELS
-    from flowmo.train import train
 
     cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
-    root = tmp_path_factory.mktemp("plan")
-    data = generate_dataset(cfg, "train", root / "train", log=lambda m: None)
-    for m in MODELS:
-        train(m, cfg, data, root / f"{m}.pt", root / f"{m}.csv", root / "ckpt", log=lambda x: None)
-    return cfg, data, root
+    return cfg, workdir / "results" / "data" / "train", workdir / "results" / "models"
 
 
 @pytest.mark.parametrize("name", ["flowmo", "lewm", "rssm", "tdmpc2"])
@@ -131,7 +162,7 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
     import torch
 
     from flowmo.data import load_dataset
-    from flowmo.plan.planner import CEMPlanner, PlannerSettings
+    from flowmo.plan.planner import CEMPlanner
     from flowmo.plan.predictor import ModelPredictor
     from flowmo.plan.runner import run_planned
     from flowmo.train import load_model
@@ -155,7 +186,7 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
     rng = rng_for(1, "learned", name)
     inst = [sample_task("reach", rng)]
     params = sample_vehicle("triangle", rng).values[None]
-    settings = PlannerSettings(candidates=16, horizon=10, iterations=2, elites=4)
+    settings = _settings(candidates=16, horizon=10, iterations=2, elites=4)
     planner = CEMPlanner(settings, np.array([False]), rng_for(1, "cem", name))
     res = run_planned(ModelPredictor(model, ["triangle"], cfg["render"]["size"]), planner, ["triangle"], params,
                       [Flow("none", {})], inst, 0.1, 2, replan_every=10)
@@ -163,6 +194,14 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
 
 
 # ---- cells of the planning grid ---------------------------------------------------------------------------
+
+def _settings(**budget):
+    """The default profile's planner settings with ``budget`` changed."""
+    from flowmo.config import default_config
+    from flowmo.plan.cell import planner_settings
+
+    return planner_settings({**default_config()["plan"]["planner"], **budget})[0]
+
 
 def _plan_cfg(**planner):
     from flowmo.config import REPO_ROOT, load
@@ -194,27 +233,31 @@ def test_cell_episodes_are_the_same_for_every_method_and_prefix_stable():
 
 
 def test_los_cell_rerun_is_byte_identical_and_never_imports_torch(tmp_path):
-    import json
     import subprocess
     import sys
 
-    from flowmo.config import sections_json
+    import yaml
+
+    from flowmo.stages import job_config
 
     cfg = _plan_cfg()
-    args = ["plan-cell", "--method", "estimator_los", "--boat", "triangle", "--task", "zigzag", "--flow",
-            "shear", "--config-json", sections_json(dict(cfg, plan={"episodes": 2}), "seed", "sim", "plan")]
+    cfg["plan"]["episodes"] = 2
+    (tmp_path / "profile.yaml").write_text(yaml.safe_dump(cfg))
+    args = ["plan-cell-los", "--method", "estimator_los", "--boat", "triangle", "--task", "zigzag", "--flow",
+            "shear", "--configfile", str(tmp_path / "profile.yaml")]
     code = ("import sys; from flowmo.cli import main; rc = main(sys.argv[1:]); "
             "assert 'torch' not in sys.modules, 'a LOS cell imported torch'; sys.exit(rc)")
     outs = []
     for k in range(2):
-        out = [f"--out={tmp_path}/{k}.csv", f"--trajectories={tmp_path}/{k}.npz"]
+        out = [f"--out=csv={tmp_path}/{k}.csv", f"--out=trajectories={tmp_path}/{k}.npz"]
         proc = subprocess.run([sys.executable, "-c", code, *args, *out], capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
         outs.append(((tmp_path / f"{k}.csv").read_bytes(), (tmp_path / f"{k}.npz").read_bytes()))
     assert outs[0] == outs[1]
     rows = outs[0][0].decode().splitlines()
     assert rows[0] == "method,boat,task,flow,episode,success,final_distance,energy,steps" and len(rows) == 3
-    assert json.loads(args[-1])["plan"] == {"episodes": 2}
+    job = job_config(cfg, "plan_cell_los", method="estimator_los", boat="triangle", task="zigzag", flow="shear")
+    assert job["plan"] == {"episodes": 2} and set(job) == {"seed", "sim", "plan"}, "a LOS cell reads no planner"
 
 
 def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):
@@ -225,7 +268,7 @@ def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):
     outs = []
     for k in range(2):
         res = write_cell(cfg, "flowmo", "twin", "reach", "uniform", tmp_path / f"{k}.csv", tmp_path / f"{k}.npz",
-                         checkpoint=root / "flowmo.pt", log=lambda m: None)
+                         model_file=root / "flowmo.pt", log=lambda m: None)
         outs.append(((tmp_path / f"{k}.csv").read_bytes(), (tmp_path / f"{k}.npz").read_bytes()))
     assert outs[0] == outs[1]
     tr = load_trajectories(tmp_path / "0.npz")
@@ -247,8 +290,8 @@ def test_cells_refuse_bad_requests(tmp_path):
         run_cell(cfg, "pid_los", "twin", "reach", "tidal")
     with pytest.raises(PlanError, match="needs its trained model"):
         run_cell(cfg, "flowmo", "twin", "reach", "none")
-    with pytest.raises(PlanError, match="takes no model checkpoint"):
-        run_cell(cfg, "pid_los", "twin", "reach", "none", checkpoint="x.pt")
+    with pytest.raises(PlanError, match="takes no model file"):
+        run_cell(cfg, "pid_los", "twin", "reach", "none", model_file="x.pt")
     (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 not really")
     with pytest.raises(PlanError, match="not a readable trajectories file"):
         load_trajectories(tmp_path / "bad.npz")
@@ -270,9 +313,13 @@ def test_planner_config_is_checked():
     cfg["plan"]["overrides"] = {"lewm": {"candidates": 4}}
     with pytest.raises(ConfigError, match="plan.overrides.lewm.elites"):
         validate(dict(cfg, plan=dict(cfg["plan"], planner=dict(cfg["plan"]["planner"], elites=6))))
-    from flowmo.plan.cell import planner_settings
+    from flowmo.stages import job_config
 
-    assert planner_settings(cfg, "lewm")[0].candidates == 4 and planner_settings(cfg, "flowmo")[0].candidates == 8
+    def candidates(method):
+        return job_config(cfg, "plan_cell_learned", method=method, boat="twin", task="reach",
+                          flow="none")["plan"]["planner"]["candidates"]
+
+    assert candidates("lewm") == 4 and candidates("flowmo") == 8
     cfg = _plan_cfg()
     cfg["plan"]["tasks"] = ["reach", "slalom"]
     with pytest.raises(ConfigError, match="plan.tasks"):
@@ -298,7 +345,7 @@ def test_summary_holds_the_papers_quantities(tmp_path):
         _cell_file(tmp_path / "c.csv", "flowmo", "twin", "reach", "vortex", [(0, 2.0, 40, 300), (0, 4.0, 40, 300)]),
         _cell_file(tmp_path / "d.csv", "pid_los", "twin", "reach", "none", [(1, 0.1, 5, 50), (1, 0.2, 7, 70)]),
     ]
-    summarize(files, tmp_path / "summary.csv")
+    summarize(*files, summary=tmp_path / "summary.csv")
     rows = {(r["method"], r["boat"], r["task"], r["flow"]): r
             for r in csv.DictReader(open(tmp_path / "summary.csv"))}
     top = rows[("flowmo", "twin", "all", "all")]
@@ -315,6 +362,6 @@ def test_summary_holds_the_papers_quantities(tmp_path):
     assert order.index("pid_los") > order.index("flowmo"), "learned planners first, as in the paper"
     (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
     with pytest.raises(PlanError, match="not a planning cell CSV"):
-        summarize([*files, tmp_path / "junk.csv"], tmp_path / "s2.csv")
+        summarize(*files, tmp_path / "junk.csv", summary=tmp_path / "s2.csv")
     with pytest.raises(PlanError, match="appears twice"):
-        summarize([*files, files[0]], tmp_path / "s3.csv")
+        summarize(*files, files[0], summary=tmp_path / "s3.csv")

@@ -199,20 +199,48 @@ def test_torch_input_matches_numpy(rng):
     np.testing.assert_array_equal(render(poses.tolist(), "twin", 32), render(poses, "twin", 32))
 
 
-def test_bytewise_write_path_and_deterministic_mode(rng, monkeypatch):
-    """The byte-wise patch write (used off CPU, e.g. CUDA) and torch's deterministic mode give the same bytes."""
+def test_deterministic_mode(rng):
+    """torch's deterministic mode gives the same bytes (the patch write is one scatter with unique indices)."""
     poses = random_poses(rng, 40, lo=-0.5, hi=10.5)
     boats = rng.integers(0, 2, 40)
     want = render(poses, boats, 40)
-    monkeypatch.setattr(render_mod, "_ROW_WRITE_DEVICES", set())
-    np.testing.assert_array_equal(render(poses, boats, 40), want)
-    monkeypatch.undo()
     before = torch.are_deterministic_algorithms_enabled()
     torch.use_deterministic_algorithms(True)
     try:
         np.testing.assert_array_equal(render(poses, boats, 40), want)
+        np.testing.assert_array_equal(render(torch.from_numpy(poses), boats, 40).numpy(), want)
     finally:
         torch.use_deterministic_algorithms(before)
+
+
+@pytest.mark.parametrize("size", [24, 32, 64, 160])
+def test_batch_equals_frame_by_frame(rng, monkeypatch, size):
+    """A batch (one boat or mixed, numpy or torch in, one chunk or many) equals rendering its frames one by one."""
+    n = 23
+    poses = random_poses(rng, n, lo=-0.5, hi=10.5)
+    poses[:4] = [[0.0, 0.0, 0.3], [10.0, 10.0, -2.0], [0.0, 10.0, 1.0], [10.0, 0.0, 3.0]]  # patches clamped
+    boats = rng.integers(0, 2, n)
+    for spec in ("twin", "triangle", boats):
+        names = [spec] * n if isinstance(spec, str) else [BOATS[b] for b in spec]
+        alone = np.stack([render(poses[k:k + 1], names[k], size)[0] for k in range(n)])
+        np.testing.assert_array_equal(render(poses, spec, size), alone)
+        np.testing.assert_array_equal(render(torch.from_numpy(poses), spec, size).numpy(), alone)
+        with monkeypatch.context() as m:
+            m.setattr(render_mod, "CHUNK_MIN", 4)
+            m.setattr(render_mod, "CHUNK_MAX", 4)
+            np.testing.assert_array_equal(render(poses, spec, size), alone)
+
+
+def test_fresh_plain_output(rng):
+    """Every call returns a new, plainly allocated contiguous array of exactly its own size."""
+    poses = random_poses(rng, 300)
+    a = render(torch.from_numpy(poses), "twin", 160)
+    b = render(torch.from_numpy(poses), "twin", 160)
+    assert a.is_contiguous() and a.untyped_storage().nbytes() == a.numel()
+    assert a.untyped_storage().data_ptr() != b.untyped_storage().data_ptr()
+    np.testing.assert_array_equal(a.numpy(), b.numpy())
+    c = render(poses, "twin", 160)
+    assert c.flags.c_contiguous and c.flags.writeable and not np.shares_memory(c, render(poses, "twin", 160))
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")

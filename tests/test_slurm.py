@@ -72,12 +72,15 @@ def cluster(tmp_path_factory):
     conf.parent.mkdir(parents=True, exist_ok=True)
     conf.write_text(SLURM_CONF.format(d=d))
     env = dict(os.environ, SLURM_CONF=str(conf))
-    started = []
-    if subprocess.run(["pgrep", "-x", "munged"], capture_output=True).returncode != 0:
+    munged = None  # the munged this test starts (in the foreground, in its own process group), if any
+    if not Path("/run/munge/munge.socket.2").exists():
         os.makedirs("/run/munge", exist_ok=True)
         shutil.chown("/run/munge", "munge", "munge")
-        subprocess.run(["runuser", "-u", "munge", "--", "/usr/sbin/munged"], check=True)
-        started.append("munged")
+        munged = subprocess.Popen(["runuser", "-u", "munge", "--", "/usr/sbin/munged", "--foreground"],
+                                  start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.time() + 30
+        while not Path("/run/munge/munge.socket.2").exists() and time.time() < deadline:
+            time.sleep(0.1)
     subprocess.run(["/usr/sbin/slurmctld", "-f", str(conf)], check=True, env=env)
     subprocess.run(["/usr/sbin/slurmd", "-f", str(conf)], check=True, env=env)
     deadline = time.time() + 60
@@ -95,8 +98,9 @@ def cluster(tmp_path_factory):
             os.kill(int((d / pid_file).read_text()), signal.SIGTERM)
         except (OSError, ValueError):
             pass
-    if "munged" in started:
-        subprocess.run(["pkill", "-x", "munged"])
+    if munged is not None:  # by the process group id it kept, never by name
+        os.killpg(munged.pid, signal.SIGTERM)
+        munged.wait(timeout=30)
     if backup is None:
         conf.unlink()
     else:
@@ -111,12 +115,10 @@ def local_profile(d):
         res.pop("gres", None)
         res["mem_mb"] = min(res["mem_mb"], 4000)
     # fewer, larger submissions than on a real cluster: each stage's jobs in one (the profile's own groups stay)
-    stages = {"train": ["train_flowmo", "train_lewm", "train_rssm", "train_tdmpc2", "count_params"],
-              "evaluation": ["evaluate_flowmo", "evaluate_lewm", "evaluate_rssm", "evaluate_tdmpc2", "ablation",
-                             "probes", "gather_prediction"]}
+    stages = {"train": ["train", "count_params"], "evaluation": ["evaluate", "ablation", "probes", "gather_prediction"]}
     for group, rules in stages.items():
         prof["groups"].update(dict.fromkeys(rules, group))
-        prof["group-components"][group] = len(rules)
+        prof["group-components"][group] = 100  # a bound: all of the stage's jobs
     prof["group-components"].update({"los_cells": 16, "learned_cells": 16})
     prof.update({"slurm-status-command": "squeue", "slurm-no-account": True, "latency-wait": 5, "jobs": 8,
                  "slurm-logdir": str(d / "logs"), "slurm-keep-successful-logs": True,

@@ -1,6 +1,8 @@
 """End-to-end runs of the workflow on the test profile."""
 
-from conftest import TEST_PROFILE, snakemake
+from pathlib import Path
+
+from conftest import REPO_MARK, TEST_PROFILE, snakemake
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
@@ -17,7 +19,9 @@ def test_all_runs_on_the_test_profile(workdir):
     for split in ("train", "test"):
         ds = load_dataset(workdir / "results" / "data" / split, expect={"split": split})
         assert ds.n_episodes == load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])["data"][f"{split}_episodes"]
-        assert (workdir / "results" / "logs" / "generate_dataset" / f"{split}.log").read_text().startswith(split)
+        log = (workdir / "results" / "logs" / "generate_dataset" / f"{split}.log").read_text().splitlines()
+        assert log[0].startswith("config: .snakemake/flowmo/config-"), "the log names the run config it read"
+        assert log[1].startswith(split)
         assert (workdir / "results" / "benchmarks" / "generate_dataset" / f"{split}.tsv").exists()
 
 
@@ -53,21 +57,23 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
         | reports
     planning = {"summarize_plan", "tab_planning", "fig_failure_by_flow", "fig_prediction_success"} | reports
-    every_model = {f"{verb}_{m}" for verb in ("train", "evaluate") for m in MODELS}
     got = planned(workdir, render)
-    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts"} | every_model | evaluation | planning, \
-        "images change: models retrain, learned cells replan, LOS cells stay"
+    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
+        | planning, "images change: models retrain, learned cells replan, LOS cells stay"
+    assert got["train"] == got["evaluate"] == len(MODELS), "every model"
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
     arch = tmp_path / "arch.yaml"
     arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
     got = planned(workdir, arch)
-    assert set(got) == {"all", "train_lewm", "count_params", "evaluate_lewm", "gather_prediction", "probes",
+    assert set(got) == {"all", "train", "count_params", "evaluate", "gather_prediction", "probes",
                         "plan_cell_learned", "tab_params", "tab_probes", "fig_prediction_success"} | planning, \
         "one model's architecture: that model and what reads it (not FlowMo-WM's ablation or architecture figure)"
+    assert got["train"] == got["evaluate"] == 1, "that model's training and evaluation only"
     assert got["plan_cell_learned"] == cells_per_method, "only that model's cells"
     style = tmp_path / "eval.yaml"
     style.write_text(base.replace("bootstrap: 50", "bootstrap: 60"))
-    assert set(planned(workdir, style)) == {"all"} | {f"evaluate_{m}" for m in MODELS} | evaluation
+    got = planned(workdir, style)
+    assert set(got) == {"all", "evaluate"} | evaluation and got["evaluate"] == len(MODELS)
     planner = tmp_path / "planner.yaml"
     planner.write_text(base.replace("candidates: 8", "candidates: 12"))
     got = planned(workdir, planner)
@@ -90,7 +96,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     assert got["plan_cell_learned"] == got["plan_cell_los"] == 8, "widening the grid adds its new cells, reruns none"
     seed = tmp_path / "seed.yaml"
     seed.write_text(base + "\nseed: 7\n")
-    assert {"generate_dataset", "train_flowmo", "plan_cell_los"} <= set(planned(workdir, seed))
+    assert {"generate_dataset", "train", "plan_cell_los"} <= set(planned(workdir, seed))
 
 
 def test_evaluation_outputs(workdir):
@@ -131,7 +137,6 @@ def test_planning_grid_outputs(workdir):
 
 
 def test_tables_figures_numbers_and_claims(workdir):
-    import os
 
     names = ("prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture")
     for name in names:
@@ -151,15 +156,16 @@ def test_tables_figures_numbers_and_claims(workdir):
     snakemake(workdir, "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile", str(TEST_PROFILE),
               "--forcerun", "fig_failure_by_flow", "fig_architecture")
     assert before == {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in before}
-    module = REPO_ROOT / "src" / "flowmo" / "figures" / "failure_by_flow.py"
-    text, st = module.read_bytes(), module.stat()
-    try:  # an edit of the figure's code (snakemake compares checksums, so a touch alone is not an edit)
-        module.write_bytes(text + b"\n# edited\n")
-        assert planned(workdir, TEST_PROFILE) == {"all": 1, "fig_failure_by_flow": 1}, \
-            "editing one figure's module rebuilds that figure only"
-    finally:
-        module.write_bytes(text)
-        os.utime(module, (st.st_atime, st.st_mtime))
+    # an edit of the figure's code (snakemake compares checksums, so a touch alone is not an edit), made in the
+    # copy of the checkout that the workdir's run came from (never in the checkout itself)
+    module = Path((workdir / REPO_MARK).read_text()) / "src" / "flowmo" / "figures" / "failure_by_flow.py"
+    assert REPO_ROOT not in module.parents
+    text = module.read_bytes()
+    module.write_bytes(text + b"\n# edited\n")
+    assert planned(workdir, TEST_PROFILE) == {"all": 1, "fig_failure_by_flow": 1}, \
+        "editing one figure's module rebuilds that figure only"
+    module.write_bytes(text)
+    assert planned(workdir, TEST_PROFILE) == {}, "the same bytes again: nothing to do"
 
 
 def test_models_and_parameter_table(workdir):
@@ -181,5 +187,5 @@ def test_bad_config_stops_the_workflow_before_any_job(tmp_path):
     bad.write_text("sim:\n  boats:\n    twin:\n      masss: [1, 2]\n")
     proc = snakemake(tmp_path, "all", "--configfile", str(bad), check=False)
     assert proc.returncode != 0
-    assert "'masss' was unexpected" in proc.stdout + proc.stderr
+    assert "unknown config key(s) sim.boats.twin.masss" in proc.stdout + proc.stderr
     assert not (tmp_path / "results").exists()

@@ -22,14 +22,8 @@ default-resources:
 # Each rule's threads become its cpus_per_task; torch threads follow them (`flowmo ... --threads`).
 set-threads:
   generate_dataset: 2
-  train_flowmo: 8
-  train_lewm: 8
-  train_rssm: 8
-  train_tdmpc2: 8
-  evaluate_flowmo: 4
-  evaluate_lewm: 4
-  evaluate_rssm: 4
-  evaluate_tdmpc2: 4
+  train: 8                       # each of the four models' training jobs
+  evaluate: 4                    # each model's evaluation job
   ablation: 4
   probes: 4
 
@@ -37,20 +31,14 @@ set-resources:
   generate_dataset:              # the paper's datasets: about 3 s each, 2 GB of states
     runtime: 10
     mem_mb: 8000
-  train_flowmo: &training        # 20,000 steps of batch 256 at 160 px: one GPU each
+  train:                         # 20,000 steps of batch 256 at 160 px: one GPU for each model's job
     runtime: 720                 # minutes (12 h); a job that runs out resumes from its checkpoint when rerun
     mem_mb: 32000
     gres: "gpu:1"                # one GPU (the plugin passes --gres=gpu:1)
-  train_lewm: *training
-  train_rssm: *training
-  train_tdmpc2: *training
-  evaluate_flowmo: &evaluation   # 16,384 windows
+  evaluate: &evaluation          # 16,384 windows
     runtime: 60
     mem_mb: 16000
     gres: "gpu:1"
-  evaluate_lewm: *evaluation
-  evaluate_rssm: *evaluation
-  evaluate_tdmpc2: *evaluation
   ablation: *evaluation
   probes: *evaluation
   plan_cell_learned:             # one learned cell of 50 episodes on a GPU (about 1-2 min each, estimated)
@@ -80,7 +68,7 @@ groups:
 group-components:
   los_cells: 8                   # 320 LOS cells in 40 submissions
   learned_cells: 20              # 320 learned cells in 16 GPU submissions (one cell at a time)
-  report: 11                     # every table and figure in one submission
+  report: 1000                   # a bound, not a count: every table and figure job in one submission
 
 # Clusters without SLURM accounting (slurmdbd): the plugin's default status query (sacct) then never sees
 # the jobs finish, so ask squeue; and submit without an account.

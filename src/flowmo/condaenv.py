@@ -1,21 +1,28 @@
 """The conda environment file of the workflow's rules, generated from environment.lock.
 
 ``flowmo conda-env`` writes ``workflow/envs/flowmo.yaml``: Python 3.11 from conda-forge and every pinned
-package of environment.lock through pip, then the artifact itself, editable (its own requirements are
-already pinned above). A test checks that the committed file is what this writes.
+runtime package of environment.lock through pip (the development tools, listed last in the lock after
+``DEV_MARKER``, stay out), then the artifact itself, editable (its own requirements are already pinned
+above). A test checks that the committed file is what this writes.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from flowmo.config import REPO_ROOT
 from flowmo.io import atomic_write_text
+
+#: The lock's line after which only development tools (tests, lint, formatting) follow.
+DEV_MARKER = "# ---- development tools"
 
 
 def conda_env_text(lock: Path) -> str:
     pins = []
     for line in Path(lock).read_text().splitlines():
         line = line.strip()
+        if line.startswith(DEV_MARKER):
+            break
         if line and not line.startswith("#"):
             pins.append(line)
     out = [
@@ -34,5 +41,6 @@ def conda_env_text(lock: Path) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_conda_env(lock, out) -> None:
-    atomic_write_text(out, conda_env_text(Path(lock)))
+def write_conda_env(lock=REPO_ROOT / "environment.lock", env=REPO_ROOT / "workflow" / "envs" / "flowmo.yaml") -> None:
+    """Write the rules' conda environment ``env`` from the ``lock``."""
+    atomic_write_text(env, conda_env_text(Path(lock)))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import hashlib
 import json
 from pathlib import Path
 
@@ -49,10 +50,6 @@ def _schema() -> dict:
     if not SCHEMA_PATH.exists():
         raise ConfigError(f"config schema {SCHEMA_PATH} not found (is flowmo installed in editable mode?)")
     return _read_yaml(SCHEMA_PATH)
-
-
-def schema() -> dict:
-    return copy.deepcopy(_schema())
 
 
 @functools.lru_cache(maxsize=1)
@@ -91,33 +88,15 @@ def _key(path) -> str:
     return ".".join(str(p) for p in path) or "<top level>"
 
 
-def validate(cfg: dict, sections=None, partial=()) -> dict:
-    """Check ``cfg`` against the schema (only the top-level ``sections`` if given).
+def validate(cfg: dict) -> dict:
+    """Check a whole config against the schema, then what a schema cannot say (``_check_semantics``).
 
-    Sections named in ``partial`` may omit some of their keys (a model's
-    training job gets only its own architecture); what is there is checked.
-    Raises ConfigError naming the offending key.  Returns ``cfg``.
+    Raises ConfigError naming the offending key. Returns ``cfg``. The workflow calls it once, when it
+    starts; a ``flowmo`` verb run by hand calls it on the profiles it is given.
     """
     import jsonschema
 
-    full = _schema()
-    if sections is None:
-        sch = full
-    else:
-        missing = [s for s in sections if s not in full["properties"]]
-        if missing:
-            raise ConfigError(f"unknown config section(s) {missing}")
-        props = {s: full["properties"][s] for s in sections}
-        for s in partial:
-            if isinstance(cfg.get(s), dict):
-                props[s] = dict(props[s], required=[k for k in props[s]["required"] if k in cfg[s]])
-        sch = {
-            "$defs": full.get("$defs", {}),
-            "type": "object",
-            "properties": props,
-            "required": list(sections),
-            "additionalProperties": False,
-        }
+    sch = _schema()
     validator = jsonschema.Draft202012Validator(sch)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: list(map(str, e.absolute_path)))
     if errors:
@@ -144,41 +123,54 @@ def _walk_ranges(node, path):
 
 
 def _check_semantics(cfg: dict) -> None:
-    """What JSON schema cannot say: ranges are ordered, proportions have a positive sum."""
-    for path, (lo, hi) in _walk_ranges(cfg.get("sim", {}), ["sim"]):
+    """What JSON schema cannot say: ranges are ordered, proportions have a positive sum, the checkpoint
+    interval is a multiple of the logging interval, and every method's planner is consistent."""
+    from flowmo.stages import planner_for
+
+    for path, (lo, hi) in _walk_ranges(cfg["sim"], ["sim"]):
         if lo > hi:
             raise ConfigError(f"config key {_key(path)}: range [{lo}, {hi}] has low > high")
-    for path in (("data", "boats"), ("data", "modes"), ("data", "flow_families")):
-        node = cfg
-        for p in path:
-            node = node.get(p) if isinstance(node, dict) else None
-        if isinstance(node, dict) and not sum(node.values()) > 0:
-            raise ConfigError(f"config key {_key(path)}: proportions must have a positive sum")
-    tc = cfg.get("train")
-    if isinstance(tc, dict) and "checkpoint_every" in tc and "log_every" in tc:
-        if tc["checkpoint_every"] % tc["log_every"]:
-            raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "
-                              f"train.log_every ({tc['log_every']})")
+    for key in ("boats", "modes", "flow_families"):
+        if not sum(cfg["data"][key].values()) > 0:
+            raise ConfigError(f"config key data.{key}: proportions must have a positive sum")
+    tc = cfg["train"]
+    if tc["checkpoint_every"] % tc["log_every"]:
+        raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "
+                          f"train.log_every ({tc['log_every']})")
+    for method in [None, *sorted(cfg["plan"]["overrides"])]:
+        where = f"plan.overrides.{method}" if method else "plan.planner"
+        settings = planner_for(cfg, method)
+        if settings["elites"] > settings["candidates"]:
+            raise ConfigError(f"config key {where}.elites: {settings['elites']} elites of only "
+                              f"{settings['candidates']} candidates")
+        if settings["replan_every"] > settings["horizon"]:
+            raise ConfigError(f"config key {where}.replan_every: {settings['replan_every']} executed steps "
+                              f"exceed the planned horizon ({settings['horizon']})")
 
 
-    pc = cfg.get("plan")
-    pl = pc.get("planner") if isinstance(pc, dict) else None
-    if isinstance(pl, dict) and {"elites", "candidates", "replan_every", "horizon"} <= set(pl):
-        overrides = pc.get("overrides") or {}
-        for where, settings in [("plan.planner", pl)] + [(f"plan.overrides.{m}", {**pl, **o})
-                                                         for m, o in sorted(overrides.items())]:
-            if settings["elites"] > settings["candidates"]:
-                raise ConfigError(f"config key {where}.elites: {settings['elites']} elites of only "
-                                  f"{settings['candidates']} candidates")
-            if settings["replan_every"] > settings["horizon"]:
-                raise ConfigError(f"config key {where}.replan_every: {settings['replan_every']} executed steps "
-                                  f"exceed the planned horizon ({settings['horizon']})")
+def write_run_config(cfg: dict, folder) -> Path:
+    """The validated config of a workflow run as ``folder/config-<hash>.json``, named by its content.
 
-
-def sections_json(cfg: dict, *sections: str) -> str:
-    """Canonical JSON of some top-level sections: what a rule passes to ``flowmo``.
-
-    Only these sections become the job's parameters, so changing another
-    section does not rerun the job.
+    The workflow writes it once, when it starts, and every job reads it (``read_run_config``); the name is
+    the hash of the text, so runs with different configs never share a file and a damaged file is refused.
     """
-    return json.dumps({s: cfg[s] for s in sections}, sort_keys=True, separators=(",", ":"))
+    from flowmo.io import atomic_write_text
+
+    text = json.dumps(cfg, sort_keys=True, separators=(",", ":"))
+    path = Path(folder) / f"config-{hashlib.sha256(text.encode()).hexdigest()[:16]}.json"
+    if not path.exists() or path.read_text() != text:
+        atomic_write_text(path, text)
+    return path
+
+
+def read_run_config(path) -> dict:
+    """A run config written by ``write_run_config`` (validated when the workflow started), checked against
+    its name."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"run config {path} does not exist") from None
+    if not path.name == f"config-{hashlib.sha256(text.encode()).hexdigest()[:16]}.json":
+        raise ConfigError(f"run config {path} does not match its name: damaged or edited by hand")
+    return json.loads(text)

@@ -38,7 +38,8 @@ import numpy as np
 
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_dir
-from flowmo.sim import BOATS, FLOW_FAMILIES, PARAM_NAMES, STATE_NAMES
+from flowmo.names import BOATS, FLOW_FAMILIES
+from flowmo.sim import PARAM_NAMES, STATE_NAMES
 from flowmo.sim.episodes import MODES, sample_episode, simulate
 
 FORMAT = "flowmo-dataset"
@@ -101,12 +102,12 @@ def build_episodes(cfg: dict, split: str) -> tuple[dict[str, np.ndarray], dict[s
     return cols, {f: names[f] for f in FLOW_FAMILIES if f in names}
 
 
-def generate_dataset(cfg: dict, split: str, out: str | Path, log=print) -> Path:
-    """Generate ``split`` from ``cfg`` (sections seed, sim, data) into the directory ``out``, atomically."""
+def generate_dataset(cfg: dict, split: str, dataset: str | Path, log=print) -> Path:
+    """Generate ``split`` from ``cfg`` (sections seed, sim, data) into the directory ``dataset``, atomically."""
     t0 = time.perf_counter()
     cols, flow_names = build_episodes(cfg, split)
     t_sim = time.perf_counter() - t0
-    out = Path(out)
+    out = Path(dataset)
     manifest = {
         "format": FORMAT,
         "version": VERSION,
@@ -210,3 +211,17 @@ def load_dataset(path: str | Path, expect: dict | None = None) -> Dataset:
     if bad:
         raise DatasetError(f"{mpath}: columns {bad} do not have n_episodes = {n} rows")
     return Dataset(path, manifest, columns)
+
+
+def describe_dataset(dataset: str | Path) -> str:
+    """A dataset verified against its manifest, summarized: size, columns and the counts of each category."""
+    ds = load_dataset(dataset)
+    m = ds.manifest
+    lines = [f"{ds.path}: verified, split {m['split']}, {m['n_episodes']} episodes x {m['steps']} steps, dt {m['dt']}"]
+    for name, meta in m["columns"].items():
+        lines.append(f"  {name:12s} {meta['dtype']:5s} {str(tuple(meta['shape'])):18s} {meta['description']}")
+    for key in ("boat", "mode", "flow_family"):
+        vocab = m["vocab"][key]
+        counts = np.bincount(ds[key], minlength=len(vocab))
+        lines.append(f"  {key}: " + ", ".join(f"{v}={c}" for v, c in zip(vocab, counts)))
+    return "\n".join(lines) + "\n"

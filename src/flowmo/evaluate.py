@@ -25,20 +25,27 @@ import numpy as np
 import torch
 
 from flowmo.data import load_dataset
-from flowmo.io import atomic_write_text
-from flowmo.models import MODELS
+from flowmo.device import resolve_device
+from flowmo.errors import FlowmoError
+from flowmo.io import write_csv
+from flowmo.names import MODELS, reported_horizon
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
-from flowmo.train import load_model, resolve_device
+from flowmo.train import load_model
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
 SUMMARY = (("position", 20), ("position", 60), ("heading", 60))
+COLUMNS = ("h", "metric", "mean", "lo", "hi")
+
+
+class EvaluationError(FlowmoError, ValueError):
+    """Evaluation inputs that are not what they should be."""
 
 
 def eval_windows(test_ds, cfg: dict) -> np.ndarray:
     """The evaluation windows: drawn from the test split only, identical for every model."""
     if test_ds.manifest["split"] != "test":
-        raise ValueError(f"evaluation windows must come from the test split, got {test_ds.manifest['split']!r}")
+        raise EvaluationError(f"evaluation windows must come from the test split, got {test_ds.manifest['split']!r}")
     all_w = window_index(test_ds.n_episodes, test_ds.steps, cfg["windows"]["horizon"])
     return draw_pool(all_w, min(int(cfg["eval"]["windows"]), len(all_w)), cfg["seed"], "eval")
 
@@ -46,7 +53,7 @@ def eval_windows(test_ds, cfg: dict) -> np.ndarray:
 def derangement(n: int, seed: int) -> np.ndarray:
     """A seeded permutation with no fixed point: one random cycle through all n items (n >= 2)."""
     if n < 2:
-        raise ValueError("a derangement needs at least two items")
+        raise EvaluationError("a derangement needs at least two items")
     sigma = rng_for(seed, "derangement", n).permutation(n)
     perm = np.empty(n, dtype=np.int64)
     perm[sigma] = np.roll(sigma, -1)
@@ -118,75 +125,84 @@ def rollout_all(model, state, fut_actions, chunk: int, context="inferred", perm=
     return np.concatenate(preds)
 
 
-def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[str]:
+def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[list]:
+    """Rows (label, h, metric, mean, lo, hi) of position and heading error at every horizon h = 1..H."""
     rows = []
     for metric, fn in (("position", position_error), ("heading", heading_error)):
         err = fn(pred[:, 1:], target[:, 1:])  # (N, H)
         mean, lo, hi = bootstrap(err, episodes, int(cfg["eval"]["bootstrap"]), cfg["seed"], f"{name}/{metric}")
-        for h in range(err.shape[1]):
-            rows.append(f"{label},{h + 1},{metric},{mean[h]:.6f},{lo[h]:.6f},{hi[h]:.6f}")
+        rows += [[label, h + 1, metric, f"{mean[h]:.6f}", f"{lo[h]:.6f}", f"{hi[h]:.6f}"] for h in range(len(mean))]
     return rows
 
 
-def _setup(cfg, test_dir, device):
-    ds = load_dataset(test_dir, expect={"split": "test"})
-    dev = resolve_device(device or cfg["train"]["device"])
+def eval_setup(cfg: dict, data, model: str, model_file):
+    """What every evaluation of a model on the test split starts from: the test dataset, the batcher, the
+    evaluation windows and the trained model (checked against ``cfg``) on ``train.device``."""
+    ds = load_dataset(data, expect={"split": "test"})
+    dev = resolve_device(cfg["train"]["device"], "train.device")
     batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"], dev)
-    return ds, batcher, eval_windows(ds, cfg), dev
+    net, _ = load_model(model_file, expect_model=model, cfg=cfg, device=dev)
+    return ds, batcher, eval_windows(ds, cfg), net
 
 
-def evaluate_model(name: str, cfg: dict, model_path, test_dir, out_csv, device=None, log=print) -> Path:
-    """Per-horizon prediction metrics of one model: CSV (model, h, metric, mean, lo, hi)."""
-    ds, batcher, windows, dev = _setup(cfg, test_dir, device)
-    model, _ = load_model(model_path, expect_model=name, cfg=cfg, device=dev)
+def evaluate_model(model: str, cfg: dict, model_file, data, prediction, log=print) -> Path:
+    """Per-horizon prediction metrics of one model on the test split ``data``: CSV ``prediction``
+    (model, h, metric, mean, lo, hi)."""
+    _, batcher, windows, net = eval_setup(cfg, data, model, model_file)
     chunk = int(cfg["eval"]["batch"])
-    state, fut, target = encode_all(model, batcher, windows, chunk)
-    pred = rollout_all(model, state, fut, chunk)
-    rows = ["model,h,metric,mean,lo,hi", *metric_rows(name, pred, target, windows[:, 0], cfg, name)]
-    atomic_write_text(out_csv, "\n".join(rows) + "\n")
-    log(f"{name}: {len(windows)} test windows from {len(np.unique(windows[:, 0]))} episodes; "
-        + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(rows[1:]))))
-    return Path(out_csv)
+    state, fut, target = encode_all(net, batcher, windows, chunk)
+    rows = metric_rows(model, rollout_all(net, state, fut, chunk), target, windows[:, 0], cfg, model)
+    write_csv(prediction, ("model", *COLUMNS), rows)
+    log(f"{model}: {len(windows)} test windows from {len(np.unique(windows[:, 0]))} episodes; "
+        + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(rows))))
+    return Path(prediction)
 
 
-def ablation(cfg: dict, model_path, test_dir, out_csv, device=None, log=print) -> Path:
-    """FlowMo-WM with inferred, zero and shuffled context on the same windows: CSV (context, h, metric, ...)."""
-    ds, batcher, windows, dev = _setup(cfg, test_dir, device)
-    model, _ = load_model(model_path, expect_model="flowmo", cfg=cfg, device=dev)
+def ablation(cfg: dict, model_file, data, table, log=print) -> Path:
+    """FlowMo-WM with inferred, zero and shuffled context on the same windows: CSV ``table``
+    (context, h, metric, mean, lo, hi)."""
+    _, batcher, windows, net = eval_setup(cfg, data, "flowmo", model_file)
+    write_csv(table, ("context", *COLUMNS), context_ablation(net, batcher, windows, cfg, log))
+    return Path(table)
+
+
+def context_ablation(net, batcher, windows, cfg: dict, log=print) -> list[list]:
+    """Metric rows of ``net`` with inferred, zero and shuffled context (``derangement``) on ``windows``."""
     chunk = int(cfg["eval"]["batch"])
-    state, fut, target = encode_all(model, batcher, windows, chunk)
+    state, fut, target = encode_all(net, batcher, windows, chunk)
     perm = derangement(len(windows), cfg["seed"])
-    rows = ["context,h,metric,mean,lo,hi"]
+    rows = []
     for context in ("inferred", "zero", "shuffled"):
-        pred = rollout_all(model, state, fut, chunk, context, perm)
+        pred = rollout_all(net, state, fut, chunk, context, perm)
         new = metric_rows(context, pred, target, windows[:, 0], cfg, "ablation")
         rows += new
         log(f"context {context}: " + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(new))))
-    atomic_write_text(out_csv, "\n".join(rows) + "\n")
-    return Path(out_csv)
+    return rows
 
 
 def summary_values(rows) -> list[float]:
-    """pos@20, pos@60 and heading@60 (or the last horizon if shorter) from metric rows."""
-    table = {}
-    for r in rows:
-        label, h, metric, mean = r.split(",")[:4]
-        table[(metric, int(h))] = float(mean)
-    hmax = max(h for _, h in table)
-    return [table[(m, min(h, hmax))] for m, h in SUMMARY]
+    """pos@20, pos@60 and heading@60 (``reported_horizon``: the last step of a shorter rollout) from metric
+    rows (label, h, metric, mean, ...)."""
+    means = {(metric, int(h)): float(mean) for _, h, metric, mean, *_ in rows}
+    horizon = max(h for _, h in means)
+    return [means[(m, reported_horizon(h, horizon))] for m, h in SUMMARY]
 
 
-def gather_prediction(csvs, out_csv, out_summary) -> None:
-    """All models' per-horizon rows in one CSV, and the summary (model, pos@20, pos@60, heading@60)."""
-    rows, summary = ["model,h,metric,mean,lo,hi"], ["model,pos@20,pos@60,heading@60"]
-    for path in csvs:
-        lines = Path(path).read_text().splitlines()
-        if not lines or lines[0] != rows[0]:
-            raise ValueError(f"{path}: not a prediction CSV (header {lines[:1]})")
-        rows += lines[1:]
-        name = lines[1].split(",")[0]
+def gather_prediction(*predictions, table, summary) -> None:
+    """All models' per-horizon rows in one CSV ``table``, and the ``summary`` (model, pos@20, pos@60,
+    heading@60)."""
+    import csv
+
+    rows, summaries = [], []
+    for path in predictions:
+        with open(path, newline="") as f:
+            got = list(csv.reader(f))
+        if not got or tuple(got[0]) != ("model", *COLUMNS) or len(got) < 2:
+            raise EvaluationError(f"{path}: not a prediction CSV (header {got[:1]})")
+        name = got[1][0]
         if name not in MODELS:
-            raise ValueError(f"{path}: unknown model {name!r}")
-        summary.append(name + "," + ",".join(f"{v:.6f}" for v in summary_values(lines[1:])))
-    atomic_write_text(out_csv, "\n".join(rows) + "\n")
-    atomic_write_text(out_summary, "\n".join(summary) + "\n")
+            raise EvaluationError(f"{path}: unknown model {name!r}")
+        rows += got[1:]
+        summaries.append([name, *(f"{v:.6f}" for v in summary_values(got[1:]))])
+    write_csv(table, ("model", *COLUMNS), rows)
+    write_csv(summary, ("model", "pos@20", "pos@60", "heading@60"), summaries)

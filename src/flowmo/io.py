@@ -69,3 +69,20 @@ def npz_bytes(arrays: dict) -> bytes:
             info.external_attr = 0o644 << 16
             zf.writestr(info, member.getvalue(), compresslevel=6)
     return buf.getvalue()
+
+
+def write_csv(path, header, rows) -> str:
+    """Write a CSV (``header`` then ``rows``, ``\\n`` line ends, minimal quoting) atomically; return its text.
+
+    The one CSV writer of every results file.
+    """
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    text = buf.getvalue()
+    atomic_write_text(path, text)
+    return text

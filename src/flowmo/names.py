@@ -1,8 +1,29 @@
-"""The paper's names for the models and planning methods, in its order (no torch, no numpy: cheap to import).
+"""The paper's named things, each defined once, in the paper's order (no torch, no numpy: cheap to import).
 
-``flowmo.models`` builds the four world models named here; ``flowmo.plan`` runs all eight methods; tables and
-figures print the labels.
+Boats, tasks, flow families, the dataset splits, the four world models and the eight planning methods, with
+the labels that tables and figures print. ``flowmo.sim`` builds the boats and flows named here,
+``flowmo.plan`` the tasks and methods, ``flowmo.models`` the models; the workflow's wildcards come from here.
 """
+
+#: The two boat morphologies (``flowmo.sim.vehicles``).
+BOATS = ("twin", "triangle")
+#: The ten hidden flow families (``flowmo.sim.flows``).
+FLOW_FAMILIES = (
+    "none",
+    "uniform",
+    "vortex",
+    "double_gyre",
+    "source_sink",
+    "source_sink_pair",
+    "gradient",
+    "shear",
+    "turbulent_patch",
+    "random_fourier",
+)
+#: The four planning tasks (``flowmo.plan.tasks``).
+TASKS = ("reach", "station_keeping", "square", "zigzag")
+#: The dataset splits.
+SPLITS = ("train", "test")
 
 #: The four learned world models: FlowMo-WM and the three parameter-matched comparison models.
 MODELS = ("flowmo", "lewm", "rssm", "tdmpc2")
@@ -21,3 +42,21 @@ LABELS = {
     "estimator_los": "Current-Estimator LOS",
     "oracle_los": "Oracle-Flow LOS",
 }
+BOAT_LABELS = {"twin": "Twin-thruster boat", "triangle": "Triangular boat"}
+TASK_LABELS = {"reach": "Reach", "station_keeping": "Station keeping", "square": "Square", "zigzag": "Zigzag"}
+FLOW_LABELS = {
+    "none": "None", "uniform": "Uniform", "vortex": "Vortex", "double_gyre": "Double gyre",
+    "source_sink": "Source/sink", "source_sink_pair": "Source-sink pair", "gradient": "Gradient",
+    "shear": "Shear", "turbulent_patch": "Turbulent patch", "random_fourier": "Random Fourier",
+}
+
+#: The horizons the paper reports (pos@20, pos@60, heading@60).
+REPORTED_HORIZONS = (20, 60)
+
+
+def reported_horizon(h: int, horizon: int) -> int:
+    """The step that stands for the paper's horizon ``h`` at a profile whose rollouts are ``horizon`` long.
+
+    pos@60 is the last step when a reduced profile rolls out fewer than 60 steps.
+    """
+    return min(int(h), int(horizon))

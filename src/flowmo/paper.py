@@ -23,7 +23,8 @@ def have_latexmk() -> bool:
     return shutil.which("latexmk") is not None
 
 
-def build_paper(tex, out, root=".") -> None:
+def build_paper(tex, pdf, root=".") -> None:
+    """The paper's ``pdf`` from its source ``tex`` and the generated files under ``root``."""
     if not have_latexmk():
         raise PaperError("latexmk is not installed, so the paper PDF cannot be built; everything it needs "
                          "(paper/generated/numbers.tex, results/tables/*.tex, figures/*.pdf) is in place")
@@ -40,7 +41,7 @@ def build_paper(tex, out, root=".") -> None:
     proc = subprocess.run(["latexmk", "-pdf", "-interaction=nonstopmode", "-halt-on-error", Path(tex).name],
                           cwd=build, capture_output=True, text=True)
     print(proc.stdout[-4000:], proc.stderr[-2000:])
-    pdf = build / (Path(tex).stem + ".pdf")
-    if proc.returncode != 0 or not pdf.exists():
+    built = build / (Path(tex).stem + ".pdf")
+    if proc.returncode != 0 or not built.exists():
         raise PaperError(f"latexmk failed on {tex} (exit {proc.returncode}); see {build}")
-    atomic_write_bytes(out, pdf.read_bytes())
+    atomic_write_bytes(pdf, built.read_bytes())

@@ -29,11 +29,8 @@ from sklearn.metrics import r2_score
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from flowmo.data import load_dataset
-from flowmo.evaluate import encode_all, eval_windows
-from flowmo.io import atomic_write_text
-from flowmo.train import load_model, resolve_device
-from flowmo.windows import WindowBatcher
+from flowmo.evaluate import EvaluationError, encode_all, eval_setup
+from flowmo.io import write_csv
 
 TARGETS = ("momentum", "local_flow", "drift")
 
@@ -65,27 +62,24 @@ def fit_probe(x_fit, y_fit, x_score, y_score, alphas) -> float:
     return float(r2_score(y_score, probe.predict(x_score), multioutput="uniform_average"))
 
 
-def run_probes(cfg: dict, model_paths: dict, test_dir, out_csv, device=None, log=print) -> Path:
-    """Probe every model in ``model_paths`` (name -> file); CSV (model, features, target, r2, n_fit, n_score)."""
-    ds = load_dataset(test_dir, expect={"split": "test"})
-    dev = resolve_device(device or cfg["train"]["device"])
-    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"], dev)
-    windows = eval_windows(ds, cfg)
-    fit = windows[:, 0] % 2 == 0
-    if fit.all() or not fit.any():
-        raise ValueError("probes need evaluation windows from both even and odd test episodes")
-    lo, hi, n = cfg["eval"]["probe_alphas"]
-    alphas = np.logspace(lo, hi, int(n))
-    targets = probe_targets(ds, windows)
-    rows = ["model,features,target,r2,n_fit,n_score"]
-    for name, path in model_paths.items():
-        model, _ = load_model(path, expect_model=name, cfg=cfg, device=dev)
-        state = encode_all(model, batcher, windows, int(cfg["eval"]["batch"]))[0]
+def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
+    """Probe every model of ``model_files`` (name=file) on the test split ``data``: CSV ``table``
+    (model, features, target, r2, n_fit, n_score)."""
+    rows = []
+    for name, path in model_files.items():
+        ds, batcher, windows, net = eval_setup(cfg, data, name, path)
+        fit = windows[:, 0] % 2 == 0
+        if fit.all() or not fit.any():
+            raise EvaluationError("probes need evaluation windows from both even and odd test episodes")
+        lo, hi, n = cfg["eval"]["probe_alphas"]
+        alphas = np.logspace(lo, hi, int(n))
+        targets = probe_targets(ds, windows)
+        state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]))[0]
         for fname, x in features(name, state).items():
             for tname in TARGETS:
                 y = targets[tname]
                 r2 = fit_probe(x[fit], y[fit], x[~fit], y[~fit], alphas)
-                rows.append(f"{name},{fname},{tname},{r2:.6f},{int(fit.sum())},{int((~fit).sum())}")
+                rows.append([name, fname, tname, f"{r2:.6f}", int(fit.sum()), int((~fit).sum())])
                 log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f}")
-    atomic_write_text(out_csv, "\n".join(rows) + "\n")
-    return Path(out_csv)
+    write_csv(table, ("model", "features", "target", "r2", "n_fit", "n_score"), rows)
+    return Path(table)

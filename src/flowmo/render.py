@@ -33,24 +33,23 @@ Conventions
 * Deterministic: a frame depends only on its own pose, boat and size, never on
   the rest of the batch, and numpy and torch (CPU) inputs give the same bytes.
 
-Speed: the output is filled with the background in one large copy per chunk of
-frames (large CPU outputs live on transparent huge pages: far fewer page
-faults); the coverage is computed only in a fixed P x P pixel patch around each
-boat (P from the boat's radius plus the anti-aliasing margin; the patch is
-clamped inside the image, so it never writes out of bounds), with each edge's
-distance split into a column term (n_x X - d), (n, E, 1, P), and a row term
-(n_y Y), (n, E, P, 1), for all frames of one boat in the chunk at once (at most
-two groups); the patches are then written into the output with one indexed
-write.  No Python loop runs over frames.  All per-pixel arithmetic is
-elementwise float32 (trigonometry in float64), so a frame's bytes do not depend
-on its place in the batch.
+Speed: the output is one plain ``torch.empty`` array, filled with the background
+in one large copy per chunk of frames; the coverage is computed only in a fixed
+P x P pixel patch around each boat (P from the boat's radius plus the
+anti-aliasing margin; the patch is clamped inside the image, so it never writes
+out of bounds), with each edge's distance split into a column term (n_x X - d),
+(n, E, 1, P), and a row term (n_y Y), (n, E, P, 1), for all frames of one boat
+in the chunk at once (at most two groups); each group's patches are then written
+into the chunk's flat output with one ``scatter_`` of their bytes (unique
+indices: well defined, the same on every device).  No Python loop runs over
+frames.  All per-pixel arithmetic is elementwise float32 (trigonometry in
+float64), so a frame's bytes do not depend on its place in the batch.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import mmap
 from collections.abc import Sequence
 
 import numpy as np
@@ -73,10 +72,6 @@ CHUNK_BYTES = 64 << 20
 CHUNK_MIN = 1024
 CHUNK_MAX = 8192
 CHUNK_CUDA = 16384
-#: Device types whose patches are written as whole rows through an overlapping view (else byte-wise).
-_ROW_WRITE_DEVICES = {"cpu"}
-#: Outputs at least this large (bytes) are allocated on transparent huge pages on CPU.
-_HUGE_MIN_BYTES = 8 << 20
 
 
 @functools.cache
@@ -122,16 +117,11 @@ def _background(size: int, device: torch.device) -> torch.Tensor:
     return torch.tensor(WATER, dtype=torch.uint8).repeat(size * size).to(device)
 
 
-def _empty_bytes(nbytes: int, device: torch.device) -> torch.Tensor:
-    """An uninitialised flat uint8 tensor; large CPU ones on transparent huge pages (far fewer page faults)."""
-    if device.type == "cpu" and nbytes >= _HUGE_MIN_BYTES and hasattr(mmap, "MADV_HUGEPAGE"):
-        try:
-            buf = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-            buf.madvise(mmap.MADV_HUGEPAGE)
-            return torch.frombuffer(buf, dtype=torch.uint8)  # the tensor keeps ``buf`` alive
-        except (OSError, ValueError, AttributeError):
-            pass
-    return torch.empty(nbytes, dtype=torch.uint8, device=device)
+@functools.lru_cache(maxsize=64)
+def _patch_offsets(patch: int, size: int, device: torch.device) -> torch.Tensor:
+    """(P * P * 3,) int64 offsets of a P x P patch's bytes from its first byte, row-major in a frame of ``size``."""
+    rows = torch.arange(patch, dtype=torch.int64) * (size * 3)
+    return (rows[:, None] + torch.arange(patch * 3, dtype=torch.int64)).reshape(-1).to(device)
 
 
 def _boat_indices(boat, n: int) -> int | np.ndarray:
@@ -218,17 +208,11 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
             tmp.add_(torch.mul(mark, k_mark, out=tmp2))
         tmp.add_(base + 0.5)  # round half up by truncation; values lie in [0.5, 255.5)
         pix[..., c].copy_(tmp)
-    # Flat pixel index of the first pixel of each patch row; patches lie inside their frames.
-    rows = frame_base[:, None] + (row0.long() * size + col0.long())[:, None] + torch.arange(patch, device=dev) * size
-    if dev.type in _ROW_WRITE_DEVICES:
-        # One write of whole patch rows through an overlapping view whose row k is the P pixels from pixel k.
-        view = out.as_strided((out.numel() // 3 - patch + 1, patch * 3), (3, 1))
-        view.index_put_((rows.reshape(-1),), pix.view(n * patch, patch * 3))
-    else:
-        # Byte-wise write into the flat output (no overlapping view: CUDA's deterministic index_put_
-        # would make one contiguous).
-        idx = rows[:, :, None] * 3 + torch.arange(patch * 3, device=dev)
-        out.index_put_((idx.reshape(-1),), pix.reshape(-1))
+    # Flat byte index of every patch byte: the patch's first byte plus the fixed in-patch offsets.  Patches lie
+    # inside their frames and frames do not overlap, so the indices are unique and the scatter is well defined.
+    first = (frame_base + row0.long() * size + col0.long()) * 3
+    idx = first[:, None] + _patch_offsets(patch, size, dev)
+    out.scatter_(0, idx.view(-1), pix.view(-1))
 
 
 def _render_torch(poses: torch.Tensor, boat, size: int) -> torch.Tensor:
@@ -245,7 +229,7 @@ def _render_torch(poses: torch.Tensor, boat, size: int) -> torch.Tensor:
         if _geometry(b, size)[1] > size:
             raise ValueError(f"size {size} is too small for the boats' patch")
     frame_px = size * size
-    flat = _empty_bytes(n * frame_px * 3, dev)
+    flat = torch.empty(n * frame_px * 3, dtype=torch.uint8, device=dev)
     out = flat.view(n, size, size, 3)
     if n == 0:
         return out

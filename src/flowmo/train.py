@@ -21,7 +21,6 @@ uninterrupted run.  A non-finite loss stops the run naming the step.
 
 from __future__ import annotations
 
-import csv
 import functools
 import hashlib
 import io
@@ -35,15 +34,16 @@ import torch
 from tqdm import tqdm
 
 from flowmo.data import load_dataset
+from flowmo.device import resolve_device
 from flowmo.errors import FlowmoError
-from flowmo.io import atomic_write_bytes, atomic_write_text
-from flowmo.models import MODELS, build, n_params
+from flowmo.io import atomic_write_bytes, write_csv
+from flowmo.models import MODELS, build, model_section, n_params
 from flowmo.seeding import int_seed_for, rng_for
-from flowmo.windows import WindowBatcher, draw_pool, window_index
+from flowmo.windows import HISTORY, WindowBatcher, draw_pool, window_index
 
 MODEL_FORMAT = "flowmo-model"
 CKPT_FORMAT = "flowmo-checkpoint"
-VERSION = 1
+VERSION = 2  # 2: model files record their image size, history and horizon
 METRIC_FIELDS = ("step", "loss", "rollout", "current", "delta", "kl", "wall_s", "samples_per_s")
 
 
@@ -53,12 +53,6 @@ class TrainingError(FlowmoError, RuntimeError):
 
 class CheckpointError(FlowmoError, RuntimeError):
     """A checkpoint or model file that is corrupt or does not match what was asked for."""
-
-
-def model_section(cfg: dict, name: str) -> dict:
-    """A model's architecture: its own section plus the shared encoder and pose-head settings."""
-    m = cfg["models"]
-    return {**m[name], "channels": list(m["encoder_channels"]), "head_hidden": m["head_hidden"]}
 
 
 def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
@@ -73,14 +67,6 @@ def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
         "data": {k: v["sha256"] for k, v in sorted(data_manifest["columns"].items())},
     }
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
-
-
-def resolve_device(setting: str) -> torch.device:
-    if setting == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if setting == "cuda" and not torch.cuda.is_available():
-        raise TrainingError("train.device is 'cuda' but no CUDA device is available")
-    return torch.device(setting)
 
 
 def pose_losses(pred: torch.Tensor, target: torch.Tensor, w: dict) -> dict:
@@ -123,7 +109,7 @@ def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int) -> np.ndar
 def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0) -> tuple:
     """One AdamW step on a batch of windows; refuses a non-finite loss before touching the weights.
 
-    Returns the loss, its terms, the model's auxiliary terms and the number of distinct frames encoded.
+    Returns the loss, its terms and the model's auxiliary terms.
     """
     b = batcher.batch(windows, model.offsets)
     pred, aux = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
@@ -137,7 +123,7 @@ def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0)
     if grad_clip > 0:
         torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
     opt.step()
-    return loss, terms, aux, b["frames"].shape[0]
+    return loss, terms, aux
 
 
 def _save(obj, path: Path) -> None:
@@ -160,19 +146,34 @@ def load_checkpoint(path, fmt: str) -> dict:
     return obj
 
 
-def load_model(path, expect_model: str | None = None, cfg: dict | None = None, device="cpu"):
-    """A trained model from ``path`` (eval mode) and its metadata.
+def made_with(cfg: dict, name: str) -> dict:
+    """What a model file records of how its model was made: the image size, the history and horizon of its
+    windows and its architecture."""
+    arch = model_section(cfg, name)
+    return {"image_size": int(cfg["render"]["size"]), "history": HISTORY, "horizon": int(cfg["windows"]["horizon"]),
+            "arch": {k: arch[k] for k in sorted(arch)}}  # sorted: the same bytes however the config was ordered
 
-    ``expect_model`` and ``cfg`` (the current config) guard against using a
-    model of another name or architecture.
+
+def load_model(path, expect_model: str, cfg: dict, device="cpu"):
+    """The trained model ``expect_model`` from ``path`` (eval mode) and its metadata.
+
+    The file must hold that model, made as the current config ``cfg`` says: its image size, the windows'
+    history and horizon (where ``cfg`` has a ``windows`` section: planning reads only the image size) and its
+    architecture (where ``cfg`` has the model's ``models`` section). Anything else stops naming both values.
     """
     obj = load_checkpoint(path, MODEL_FORMAT)
     name = obj["model"]
-    if expect_model is not None and name != expect_model:
+    if name != expect_model:
         raise CheckpointError(f"{path}: holds model {name!r}, expected {expect_model!r}")
-    if cfg is not None and model_section(cfg, name) != obj["arch"]:
-        raise CheckpointError(f"{path}: architecture {obj['arch']} does not match the config's "
-                              f"{model_section(cfg, name)}")
+    want = {"image_size": int(cfg["render"]["size"]), "history": HISTORY}
+    if "windows" in cfg:
+        want["horizon"] = int(cfg["windows"]["horizon"])
+    if name in cfg.get("models", {}):
+        want["arch"] = model_section(cfg, name)
+    for key, value in want.items():
+        if obj[key] != value:
+            what = {"image_size": "image size", "arch": "architecture"}.get(key, key)
+            raise CheckpointError(f"{path}: model made with {what} {obj[key]}, but the config says {value}")
     model = build(name, obj["arch"])
     try:
         model.load_state_dict(obj["model_state"])
@@ -181,13 +182,17 @@ def load_model(path, expect_model: str | None = None, cfg: dict | None = None, d
     return model.to(device).eval(), obj
 
 
-def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir, log=print) -> dict:
-    """Train model ``name`` on the dataset ``data_dir``; write the model and its metrics CSV atomically."""
+def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print) -> dict:
+    """Train ``model`` on the training dataset ``data``; write ``model_file`` and its ``metrics`` CSV atomically.
+
+    Resume checkpoints go to the folder ``checkpoints``.
+    """
+    name = model  # the model's name; ``net`` is the network
     if name not in MODELS:
         raise TrainingError(f"unknown model {name!r}; expected one of {MODELS}")
     tc, horizon = cfg["train"], int(cfg["windows"]["horizon"])
-    ds = load_dataset(data_dir, expect={"split": "train"})
-    device = resolve_device(tc["device"])
+    ds = load_dataset(data, expect={"split": "train"})
+    device = resolve_device(tc["device"], "train.device")
     fp = fingerprint(name, cfg, ds.manifest)
     windows = window_index(ds.n_episodes, ds.steps, horizon)
     pool = draw_pool(windows, int(tc["pool"]), cfg["seed"], "train")
@@ -196,17 +201,17 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
         f"{torch.get_num_threads()} torch threads")
 
     torch.manual_seed(int_seed_for(cfg["seed"], "init", name))
-    model = build(name, model_section(cfg, name)).to(device)
-    log(f"{name}: {n_params(model):,} parameters")
-    opt = torch.optim.AdamW(model.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
+    net = build(name, model_section(cfg, name)).to(device)
+    log(f"{name}: {n_params(net):,} parameters")
+    opt = torch.optim.AdamW(net.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
     torch.manual_seed(int_seed_for(cfg["seed"], "train-noise", name))
-    ckpt_path = Path(checkpoint_dir) / f"{name}-{fp[:16]}.pt"
+    ckpt_path = Path(checkpoints) / f"{name}-{fp[:16]}.pt"
     start, rows = 0, []
     if ckpt_path.exists():
         ck = load_checkpoint(ckpt_path, CKPT_FORMAT)
         if ck["fingerprint"] != fp:
             raise CheckpointError(f"{ckpt_path}: its fingerprint does not match this run's configuration")
-        model.load_state_dict(ck["model_state"])
+        net.load_state_dict(ck["model_state"])
         opt.load_state_dict(ck["optim_state"])
         torch.set_rng_state(ck["torch_rng"])
         if device.type == "cuda" and "cuda_rng" in ck:
@@ -216,7 +221,7 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
 
     batcher = WindowBatcher(ds, horizon, cfg["render"]["size"], device)
     w = tc["loss"]
-    model.train()
+    net.train()
     t0 = time.perf_counter()
     t_last, n_last = t0, 0
     bar = tqdm(range(start, tc["steps"]), initial=start, total=tc["steps"], desc=f"train {name}",
@@ -224,8 +229,8 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
     acc = {"loss": 0.0, "rollout": 0.0, "current": 0.0, "delta": 0.0, "kl": 0.0}
     n_acc = 0
     for step in bar:
-        loss, terms, aux, _ = train_step(model, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), w,
-                                         tc["grad_clip"], name, step)
+        loss, terms, aux = train_step(net, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), w,
+                                      tc["grad_clip"], name, step)
         for k, v in (("loss", loss), *terms.items(), ("kl", aux.get("kl_raw", torch.zeros(())))):
             acc[k] += float(v.detach())
         n_acc += 1
@@ -241,22 +246,17 @@ def train(name: str, cfg: dict, data_dir, out_model, out_metrics, checkpoint_dir
             n_acc = 0
         if done % tc["checkpoint_every"] == 0 and done < tc["steps"]:
             ck = {"format": CKPT_FORMAT, "version": VERSION, "model": name, "fingerprint": fp, "step": done,
-                  "model_state": model.state_dict(), "optim_state": opt.state_dict(),
+                  "model_state": net.state_dict(), "optim_state": opt.state_dict(),
                   "torch_rng": torch.get_rng_state(), "metrics": rows}
             if device.type == "cuda":
                 ck["cuda_rng"] = torch.cuda.get_rng_state(device)
             _save(ck, ckpt_path)
     bar.close()
-    model.eval()
-    _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, "arch": model_section(cfg, name),
-           "fingerprint": fp, "step": int(tc["steps"]), "n_params": n_params(model),
-           "model_state": {k: v.detach().cpu() for k, v in model.state_dict().items()}}, Path(out_model))
-    text = io.StringIO()
-    wr = csv.writer(text, lineterminator="\n")
-    wr.writerow(METRIC_FIELDS)
-    for r in rows:
-        wr.writerow([r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]])
-    atomic_write_text(out_metrics, text.getvalue())
+    net.eval()
+    _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, **made_with(cfg, name), "fingerprint": fp,
+           "step": int(tc["steps"]), "n_params": n_params(net),
+           "model_state": {k: v.detach().cpu() for k, v in net.state_dict().items()}}, Path(model_file))
+    write_csv(metrics, METRIC_FIELDS, [[r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]] for r in rows])
     if ckpt_path.exists():
         ckpt_path.unlink()
     final = rows[-1] if rows else None

@@ -1,65 +1,41 @@
-# Helpers shared by all rules.
+# Shared by all rules: the validated run config, the grid's wildcards and each job's parameters.
 
 import os
 import sys
 
-from flowmo.config import sections_json, validate as flowmo_validate
-from flowmo.models import MODELS
+from flowmo.config import validate as validate_config, write_run_config
+from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SPLITS, TASKS
+from flowmo.stages import STAGES, job_config
 
-# What snakemake's validation (JSON schema) cannot check: ordered ranges, proportions.
-flowmo_validate(config)
+# The config is validated once, here (the schema and what it cannot say), and written as this run's config
+# file, named by its content's hash; every job's `flowmo` verb reads it from the path in $FLOWMO_RUN_CONFIG.
+validate_config(config)
+os.environ["FLOWMO_RUN_CONFIG"] = str(write_run_config(config, os.path.join(".snakemake", "flowmo")))
 
-# Rules call `flowmo`; the bin folder of the Python that runs Snakemake goes
-# first on PATH, so the workflow works from a virtualenv whether or not it is
-# activated.
+# Rules call `flowmo`; the bin folder of the Python that runs Snakemake goes first on PATH, so the
+# workflow works from a virtualenv whether or not it is activated.
 os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
-
-SPLITS = ["train", "test"]
 
 
 wildcard_constraints:
     split="|".join(SPLITS),
+    model="|".join(MODELS),
+    method="|".join(METHODS),
+    boat="|".join(BOATS),
+    task="|".join(TASKS),
+    flow="|".join(FLOW_FAMILIES),
 
 
-def config_json(*sections):
-    """Canonical JSON of the config sections a job depends on, passed as a param.
+def job(stage):
+    """A rule's `params`: the config its job reads (`flowmo.stages.job_config`), for its wildcards.
 
-    Snakemake reruns a job whose params changed, so a job reruns only when one
-    of its own sections changes.
+    Snakemake reruns a job whose params changed, so a job reruns exactly when a value it reads changes.
     """
-    return sections_json(config, *sections)
-
-
-def _one_model(model):
-    """The config with only ``model``'s architecture in its models section."""
-    return dict(config, models={k: v for k, v in config["models"].items() if k not in MODELS or k == model})
-
-
-def train_config_json(model):
-    """The sections a model's training depends on, with only that model's architecture.
-
-    Changing another model's architecture does not rerun this model's training.
-    """
-    return sections_json(_one_model(model), "seed", "render", "windows", "models", "train")
-
-
-def eval_config_json(model):
-    """What a model's evaluation depends on: its training's sections and the eval section."""
-    return sections_json(_one_model(model), "seed", "render", "windows", "models", "train", "eval")
+    return lambda wildcards: job_config(config, stage, **dict(wildcards.items()))
 
 
 # ---- planning grid ------------------------------------------------------------
-from flowmo.names import LOS_METHODS, METHODS
-from flowmo.sim import BOATS, FLOW_FAMILIES
-
 PLAN_CELL = "{method}/{boat}/{task}/{flow}"
-
-
-wildcard_constraints:
-    method="|".join(METHODS),
-    boat="|".join(BOATS),
-    task="|".join(["reach", "station_keeping", "square", "zigzag"]),
-    flow="|".join(FLOW_FAMILIES),
 
 
 def plan_cells(pattern):
@@ -67,30 +43,16 @@ def plan_cells(pattern):
     return expand(pattern, method=METHODS, boat=BOATS, task=config["plan"]["tasks"], flow=config["plan"]["flows"])
 
 
-def plan_cell_json(method):
-    """What one method's cells depend on (besides a learned method's trained model).
-
-    LOS cells: the seed, the simulator and the episodes per cell. Learned cells add the renderer and the
-    shared planner. The grid's task and flow lists are not part of any cell, so widening the grid adds cells
-    and reruns none.
-    """
-    plan = config["plan"]
-    if method in LOS_METHODS:
-        return sections_json(dict(config, plan={"episodes": plan["episodes"]}), "seed", "sim", "plan")
-    cell_plan = {k: v for k, v in plan.items() if k not in ("tasks", "flows", "overrides")}
-    cell_plan["planner"] = {**plan["planner"], **plan["overrides"].get(method, {})}
-    return sections_json(dict(config, plan=cell_plan), "seed", "sim", "render", "plan")
-
-
 # ---- tables, figures, paper ---------------------------------------------------
-FIGURE_NAMES = ["prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture"]
-TABLE_NAMES = ["planning", "ablation", "probes", "params"]
+FIGURE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("fig_")]
+TABLE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("tab_")]
 PACKAGE = os.path.normpath(os.path.join(workflow.basedir, "..", "src", "flowmo"))
 
 
-def figure_module(name):
+def figure_module(stage):
     """The module that draws a table or figure: an input, so editing it rebuilds that output only."""
-    return os.path.join(PACKAGE, "figures", f"{name}.py")
+    dotted = STAGES[stage].function.split(":")[0]
+    return os.path.join(PACKAGE, *dotted.split(".")[1:]) + ".py"
 
 
 def qualitative_inputs(wildcards=None):

@@ -12,7 +12,6 @@ rule generate_dataset:
         CONDA_ENV
     threads: 1
     params:
-        cfg=config_json("seed", "sim", "data"),
+        cfg=job("generate_dataset"),
     shell:
-        "flowmo generate-dataset --split {wildcards.split} --out {output} "
-        "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo generate-dataset --split {wildcards.split} --out dataset={output} --threads {threads} " "> {log} 2>&1"

@@ -2,29 +2,24 @@
 # (paper: Training and Evaluation; Results: prediction, ablations, representation analysis).
 
 
-for _model in MODELS:
-
-    rule:
-        name:
-            f"evaluate_{_model}"
-        input:
-            model=f"results/models/{_model}.pt",
-            data="results/data/test",
-        output:
-            f"results/eval/prediction/{_model}.csv",
-        log:
-            f"results/logs/evaluate/{_model}.log",
-        benchmark:
-            f"results/benchmarks/evaluate/{_model}.tsv"
-        conda:
-            CONDA_ENV
-        threads: 2
-        params:
-            model=_model,
-            cfg=eval_config_json(_model),
-        shell:
-            "flowmo evaluate --model {params.model} --checkpoint {input.model} --data {input.data} "
-            "--out {output} --threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
+rule evaluate:
+    input:
+        model="results/models/{model}.pt",
+        data="results/data/test",
+    output:
+        "results/eval/prediction/{model}.csv",
+    log:
+        "results/logs/evaluate/{model}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{model}.tsv"
+    conda:
+        CONDA_ENV
+    threads: 2
+    params:
+        cfg=job("evaluate"),
+    shell:
+        "flowmo evaluate --model {wildcards.model} --in model_file={input.model} --in data={input.data} "
+        "--out prediction={output} --threads {threads} > {log} 2>&1"
 
 
 rule gather_prediction:
@@ -40,7 +35,7 @@ rule gather_prediction:
     conda:
         CONDA_ENV
     shell:
-        "flowmo gather-prediction {input} --out {output.table} --summary {output.summary} > {log} 2>&1"
+        "flowmo gather-prediction {input} --out table={output.table} --out summary={output.summary} > {log} 2>&1"
 
 
 rule ablation:
@@ -57,15 +52,18 @@ rule ablation:
         CONDA_ENV
     threads: 2
     params:
-        cfg=eval_config_json("flowmo"),
+        cfg=job("ablation"),
     shell:
-        "flowmo ablation --checkpoint {input.model} --data {input.data} --out {output} "
-        "--threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo ablation --in model_file={input.model} --in data={input.data} --out table={output} "
+        "--threads {threads} > {log} 2>&1"
+
+
+MODEL_FILES = {m: f"results/models/{m}.pt" for m in MODELS}
 
 
 rule probes:
     input:
-        models=expand("results/models/{model}.pt", model=MODELS),
+        **MODEL_FILES,
         data="results/data/test",
     output:
         "results/eval/probes.csv",
@@ -77,8 +75,7 @@ rule probes:
         CONDA_ENV
     threads: 2
     params:
-        names=" ".join(MODELS),
-        cfg=config_json("seed", "render", "windows", "models", "train", "eval"),
+        cfg=job("probes"),
+        models=in_args(MODEL_FILES),
     shell:
-        "flowmo probes --models {params.names} --checkpoints {input.models} --data {input.data} "
-        "--out {output} --threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo probes {params.models} --in data={input.data} --out table={output} --threads {threads} " "> {log} 2>&1"

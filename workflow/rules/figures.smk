@@ -7,7 +7,7 @@
 rule tab_planning:
     input:
         summary="results/plan/summary.csv",
-        module=figure_module("planning_table"),
+        module=figure_module("tab_planning"),
     output:
         tex=report("results/tables/planning.tex", caption="../report/planning.rst", category="Tables"),
         csv="results/tables/planning.csv",
@@ -19,14 +19,14 @@ rule tab_planning:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure planning_table --in summary={input.summary} --out tex={output.tex} --out csv={output.csv} "
+        "flowmo tab-planning --in summary={input.summary} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
 
 
 rule tab_ablation:
     input:
         ablation="results/eval/ablation.csv",
-        module=figure_module("ablation_table"),
+        module=figure_module("tab_ablation"),
     output:
         tex="results/tables/ablation.tex",
         csv=report("results/tables/ablation.csv", caption="../report/ablation.rst", category="Tables"),
@@ -38,14 +38,14 @@ rule tab_ablation:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure ablation_table --in ablation={input.ablation} --out tex={output.tex} --out csv={output.csv} "
+        "flowmo tab-ablation --in ablation={input.ablation} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
 
 
 rule tab_probes:
     input:
         probes="results/eval/probes.csv",
-        module=figure_module("probe_table"),
+        module=figure_module("tab_probes"),
     output:
         tex="results/tables/probes.tex",
         csv=report("results/tables/probes.csv", caption="../report/probes.rst", category="Tables"),
@@ -57,14 +57,14 @@ rule tab_probes:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure probe_table --in probes={input.probes} --out tex={output.tex} --out csv={output.csv} "
+        "flowmo tab-probes --in probes={input.probes} --out tex={output.tex} --out csv={output.csv} "
         "--out md={output.md} > {log} 2>&1"
 
 
 rule tab_params:
     input:
         params="results/tables/params.csv",
-        module=figure_module("params_table"),
+        module=figure_module("tab_params"),
     output:
         tex="results/tables/params.tex",
         md=report("results/tables/params.md", caption="../report/params.rst", category="Tables"),
@@ -75,15 +75,14 @@ rule tab_params:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure params_table --in params={input.params} --out tex={output.tex} --out md={output.md} "
-        "> {log} 2>&1"
+        "flowmo tab-params --in params={input.params} --out tex={output.tex} --out md={output.md} " "> {log} 2>&1"
 
 
 rule fig_prediction_success:
     input:
         prediction="results/eval/prediction.csv",
         summary="results/plan/summary.csv",
-        module=figure_module("prediction_success"),
+        module=figure_module("fig_prediction_success"),
     output:
         pdf="figures/prediction_success.pdf",
         png=report("figures/prediction_success.png", caption="../report/prediction_success.rst", category="Figures"),
@@ -94,14 +93,14 @@ rule fig_prediction_success:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure prediction_success --in prediction={input.prediction} --in summary={input.summary} "
+        "flowmo fig-prediction-success --in prediction={input.prediction} --in summary={input.summary} "
         "--out pdf={output.pdf} --out png={output.png} > {log} 2>&1"
 
 
 rule fig_failure_by_flow:
     input:
         summary="results/plan/summary.csv",
-        module=figure_module("failure_by_flow"),
+        module=figure_module("fig_failure_by_flow"),
     output:
         pdf="figures/failure_by_flow.pdf",
         png=report("figures/failure_by_flow.png", caption="../report/failure_by_flow.rst", category="Figures"),
@@ -112,14 +111,14 @@ rule fig_failure_by_flow:
     conda:
         CONDA_ENV
     shell:
-        "flowmo figure failure_by_flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png} "
+        "flowmo fig-failure-by-flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png} "
         "> {log} 2>&1"
 
 
 rule fig_qualitative_rollouts:
     input:
         unpack(qualitative_inputs),
-        module=figure_module("qualitative_rollouts"),
+        module=figure_module("fig_qualitative_rollouts"),
     output:
         pdf="figures/qualitative_rollouts.pdf",
         png=report("figures/qualitative_rollouts.png", caption="../report/qualitative_rollouts.rst", category="Figures"),
@@ -131,15 +130,14 @@ rule fig_qualitative_rollouts:
         CONDA_ENV
     params:
         cells=lambda wc: in_args(qualitative_inputs()),
-        cfg=sections_json(dict(config, plan={"flows": config["plan"]["flows"]}), "seed", "sim", "plan"),
+        cfg=job("fig_qualitative_rollouts"),
     shell:
-        "flowmo figure qualitative_rollouts {params.cells} --out pdf={output.pdf} --out png={output.png} "
-        "--config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo fig-qualitative-rollouts {params.cells} --out pdf={output.pdf} --out png={output.png} " "> {log} 2>&1"
 
 
 rule fig_experimental_setup:
     input:
-        module=figure_module("experimental_setup"),
+        module=figure_module("fig_experimental_setup"),
     output:
         pdf="figures/experimental_setup.pdf",
         png=report("figures/experimental_setup.png", caption="../report/experimental_setup.rst", category="Figures"),
@@ -150,15 +148,14 @@ rule fig_experimental_setup:
     conda:
         CONDA_ENV
     params:
-        cfg=config_json("seed", "sim"),
+        cfg=job("fig_experimental_setup"),
     shell:
-        "flowmo figure experimental_setup --out pdf={output.pdf} --out png={output.png} "
-        "--config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo fig-experimental-setup --out pdf={output.pdf} --out png={output.png} " "> {log} 2>&1"
 
 
 rule fig_architecture:
     input:
-        module=figure_module("architecture"),
+        module=figure_module("fig_architecture"),
     output:
         pdf="figures/architecture.pdf",
         png=report("figures/architecture.png", caption="../report/architecture.rst", category="Figures"),
@@ -169,7 +166,6 @@ rule fig_architecture:
     conda:
         CONDA_ENV
     params:
-        cfg=sections_json(_one_model("flowmo"), "models"),
+        cfg=job("fig_architecture"),
     shell:
-        "flowmo figure architecture --out pdf={output.pdf} --out png={output.png} "
-        "--config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo fig-architecture --out pdf={output.pdf} --out png={output.png} --threads {threads} " "> {log} 2>&1"

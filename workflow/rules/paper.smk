@@ -12,7 +12,7 @@ NUMBER_INPUTS = {
 rule paper_numbers:
     input:
         **NUMBER_INPUTS,
-        module=figure_module("numbers"),
+        module=figure_module("paper_numbers"),
     output:
         "paper/generated/numbers.tex",
     log:
@@ -24,7 +24,7 @@ rule paper_numbers:
     params:
         ins=in_args(NUMBER_INPUTS),
     shell:
-        "flowmo paper-numbers {params.ins} --out {output} > {log} 2>&1"
+        "flowmo paper-numbers {params.ins} --out tex={output} > {log} 2>&1"
 
 
 rule claims:
@@ -43,7 +43,7 @@ rule claims:
     params:
         ins=in_args(NUMBER_INPUTS),
     shell:
-        "flowmo claims {params.ins} --csv {output.csv} --md {output.md} > {log} 2>&1"
+        "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1"
 
 
 rule paper:
@@ -61,4 +61,4 @@ rule paper:
     conda:
         CONDA_ENV
     shell:
-        "flowmo build-paper --tex {input.tex} --out {output} > {log} 2>&1"
+        "flowmo paper --in tex={input.tex} --out pdf={output} > {log} 2>&1"

@@ -18,11 +18,11 @@ rule plan_cell_learned:
         CONDA_ENV
     threads: 1
     params:
-        cfg=lambda wc: plan_cell_json(wc.method),
+        cfg=job("plan_cell_learned"),
     shell:
-        "flowmo plan-cell --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
-        "--flow {wildcards.flow} --checkpoint {input.model} --out {output.csv} "
-        "--trajectories {output.trajectories} --threads {threads} --config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo plan-cell-learned --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
+        "--flow {wildcards.flow} --in model_file={input.model} --out csv={output.csv} "
+        "--out trajectories={output.trajectories} --threads {threads} > {log} 2>&1"
 
 
 rule plan_cell_los:
@@ -39,11 +39,11 @@ rule plan_cell_los:
         CONDA_ENV
     threads: 1
     params:
-        cfg=lambda wc: plan_cell_json(wc.method),
+        cfg=job("plan_cell_los"),
     shell:
-        "flowmo plan-cell --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
-        "--flow {wildcards.flow} --out {output.csv} --trajectories {output.trajectories} "
-        "--config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo plan-cell-los --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
+        "--flow {wildcards.flow} --out csv={output.csv} --out trajectories={output.trajectories} "
+        "> {log} 2>&1"
 
 
 rule summarize_plan:
@@ -58,4 +58,4 @@ rule summarize_plan:
     conda:
         CONDA_ENV
     shell:
-        "flowmo summarize-plan {input} --out {output} > {log} 2>&1"
+        "flowmo summarize-plan {input} --out summary={output} > {log} 2>&1"

@@ -1,31 +1,26 @@
-# World models: one training rule per model, and the parameter table
+# World models: one training job per model, and the parameter table
 # (paper: FlowMo-WM Architecture; Training and Evaluation).
 
 
-for _model in MODELS:
-
-    rule:
-        name:
-            f"train_{_model}"
-        input:
-            data="results/data/train",
-        output:
-            model=f"results/models/{_model}.pt",
-            metrics=f"results/models/{_model}.metrics.csv",
-        log:
-            f"results/logs/train/{_model}.log",
-        benchmark:
-            f"results/benchmarks/train/{_model}.tsv"
-        conda:
-            CONDA_ENV
-        threads: 2
-        params:
-            model=_model,
-            cfg=train_config_json(_model),
-        shell:
-            "flowmo train --model {params.model} --data {input.data} --out {output.model} "
-            "--metrics {output.metrics} --checkpoints results/checkpoints --threads {threads} "
-            "--config-json {params.cfg:q} > {log} 2>&1"
+rule train:
+    input:
+        data="results/data/train",
+    output:
+        model="results/models/{model}.pt",
+        metrics="results/models/{model}.metrics.csv",
+    log:
+        "results/logs/train/{model}.log",
+    benchmark:
+        "results/benchmarks/train/{model}.tsv"
+    conda:
+        CONDA_ENV
+    threads: 2
+    params:
+        cfg=job("train"),
+    shell:
+        "flowmo train --model {wildcards.model} --in data={input.data} --out model_file={output.model} "
+        "--out metrics={output.metrics} --out checkpoints=results/checkpoints --threads {threads} "
+        "> {log} 2>&1"
 
 
 rule count_params:
@@ -37,7 +32,8 @@ rule count_params:
         "results/benchmarks/count_params.tsv"
     conda:
         CONDA_ENV
+    threads: 1
     params:
-        cfg=config_json("models"),
+        cfg=job("count_params"),
     shell:
-        "flowmo params --out {output} --config-json {params.cfg:q} > {log} 2>&1"
+        "flowmo count-params --out table={output} --threads {threads} > {log} 2>&1"

@@ -4,19 +4,20 @@ inferred, zero and shuffled context, from ``results/eval/ablation.csv`` (mean an
 from __future__ import annotations
 
 from flowmo.figures.common import FigureError, read_csv, write_table
+from flowmo.names import REPORTED_HORIZONS as HORIZONS
+from flowmo.names import reported_horizon
 
 CONTEXT_LABELS = {"inferred": "Inferred context", "zero": "Zero context ($c_t=0$)", "shuffled": "Shuffled context"}
-HORIZONS = (20, 60)
 
 
 def values(ablation_csv) -> dict:
     """{(context, h): (mean, lo, hi)} for the position metric at the table's horizons."""
     rows = read_csv(ablation_csv, ("context", "h", "metric", "mean", "lo", "hi"))
-    hmax = max(int(r["h"]) for r in rows)  # a profile with a shorter horizon reports its last step instead
+    horizon = max(int(r["h"]) for r in rows)
     out = {}
     for r in rows:
         for h in HORIZONS:
-            if r["metric"] == "position" and int(r["h"]) == min(h, hmax):
+            if r["metric"] == "position" and int(r["h"]) == reported_horizon(h, horizon):
                 out[(r["context"], h)] = (float(r["mean"]), float(r["lo"]), float(r["hi"]))
     missing = [(c, h) for c in CONTEXT_LABELS for h in HORIZONS if (c, h) not in out]
     if missing:

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 def describe(cfg: dict) -> dict:
     """Sizes and parameter counts of FlowMo-WM's parts from the ``models`` config (builds the model)."""
-    from flowmo.models import build
+    from flowmo.models import build, model_section
     from flowmo.models.flowmo import LONG, SHORT, STRIDE
-    from flowmo.train import model_section
 
     model = build("flowmo", model_section(cfg, "flowmo"))
     count = lambda mod: sum(p.numel() for p in mod.parameters())  # noqa: E731

@@ -8,12 +8,9 @@ expected at reduced profiles.
 
 from __future__ import annotations
 
-import csv
-import io
-
 from flowmo.figures.common import LABELS, MODELS
 from flowmo.figures.numbers import collect
-from flowmo.io import atomic_write_text
+from flowmo.io import atomic_write_text, write_csv
 
 #: Paper values (flowmo-wm.tex).
 PAPER = {
@@ -96,15 +93,13 @@ def summary_line(rows) -> str:
     return f"Claims check: {held}/{len(rows)} of the paper's claims hold in direction (results/claims.md)"
 
 
-def write_claims(out_csv, out_md, **inputs) -> str:
+def write_claims(csv, md, **inputs) -> str:
+    """Check every claim against the results ``inputs``; write the ``csv`` and ``md`` reports, return the
+    summary line."""
     rows = check(collect(**inputs))
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, COLUMNS, lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(out_csv, buf.getvalue())
+    write_csv(csv, COLUMNS, [[r[c] for c in COLUMNS] for r in rows])
     line = summary_line(rows)
-    md = [f"# {line}", "", "| claim | paper | reproduced | holds | source |", "|---|---|---|---|---|"]
-    md += [f"| {r['claim']} | {r['paper']} | {r['reproduced']} | {r['holds']} | `{r['source']}` |" for r in rows]
-    atomic_write_text(out_md, "\n".join(md) + "\n")
+    lines = [f"# {line}", "", "| claim | paper | reproduced | holds | source |", "|---|---|---|---|---|"]
+    lines += [f"| {r['claim']} | {r['paper']} | {r['reproduced']} | {r['holds']} | `{r['source']}` |" for r in rows]
+    atomic_write_text(md, "\n".join(lines) + "\n")
     return line

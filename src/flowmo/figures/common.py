@@ -12,8 +12,8 @@ import io
 from pathlib import Path
 
 from flowmo.errors import FlowmoError
-from flowmo.io import atomic_write_bytes, atomic_write_text
-from flowmo.names import LABELS, LOS_METHODS, METHODS, MODELS
+from flowmo.io import atomic_write_bytes, atomic_write_text, write_csv
+from flowmo.names import BOAT_LABELS, BOATS, FLOW_LABELS, LABELS, LOS_METHODS, METHODS, MODELS, TASK_LABELS
 
 #: One colour per method, the same in every figure (learned: saturated; LOS: greys and muted).
 COLORS = {
@@ -26,15 +26,8 @@ COLORS = {
     "estimator_los": "#17becf",
     "oracle_los": "#8c564b",
 }
-BOAT_LABELS = {"twin": "Twin-thruster boat", "triangle": "Triangular boat"}
-TASK_LABELS = {"reach": "Reach", "station_keeping": "Station keeping", "square": "Square", "zigzag": "Zigzag"}
-FLOW_LABELS = {
-    "none": "None", "uniform": "Uniform", "vortex": "Vortex", "double_gyre": "Double gyre",
-    "source_sink": "Source/sink", "source_sink_pair": "Source-sink pair", "gradient": "Gradient",
-    "shear": "Shear", "turbulent_patch": "Turbulent patch", "random_fourier": "Random Fourier",
-}
 
-__all__ = ["BOAT_LABELS", "COLORS", "FLOW_LABELS", "FigureError", "LABELS", "LOS_METHODS", "METHODS", "MODELS",
+__all__ = ["BOAT_LABELS", "BOATS", "COLORS", "FLOW_LABELS", "FigureError", "LABELS", "LOS_METHODS", "METHODS", "MODELS",
            "TASK_LABELS", "read_csv", "save_figure", "setup_matplotlib", "write_table"]
 
 
@@ -112,11 +105,7 @@ def write_table(stem_paths: dict, header, rows, bold=None, latex_header=None) ->
     bold = bold or set()
     body = [r for r in rows if r is not None]
     if "csv" in stem_paths:
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(header)
-        w.writerows(body)
-        atomic_write_text(stem_paths["csv"], buf.getvalue())
+        write_csv(stem_paths["csv"], header, body)
     if "md" in stem_paths:
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         i = 0

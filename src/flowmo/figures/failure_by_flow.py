@@ -21,9 +21,7 @@ from flowmo.figures.common import (
     save_figure,
     setup_matplotlib,
 )
-from flowmo.sim import FLOW_FAMILIES
-
-BOATS = ("twin", "triangle")
+from flowmo.names import BOATS, FLOW_FAMILIES
 
 
 def failure_matrix(summary_csv):

@@ -8,10 +8,9 @@ bold), compared on the printed values.
 
 from __future__ import annotations
 
-from flowmo.figures.common import LABELS, LOS_METHODS, MODELS, FigureError, read_csv, write_table
+from flowmo.figures.common import BOATS, LABELS, LOS_METHODS, MODELS, FigureError, read_csv, write_table
 
 SUMMARY_COLUMNS = ("method", "boat", "task", "flow", "success_pct", "final_distance", "energy", "steps")
-BOATS = ("twin", "triangle")
 #: (summary column, header, format, better)
 QUANTITIES = (("success_pct", "Succ.", "{:.1f}", max), ("final_distance", "Dist.", "{:.3f}", min),
               ("energy", "Energy", "{:.1f}", min), ("steps", "Steps", "{:.1f}", min))

@@ -20,7 +20,7 @@ from flowmo.figures.common import (
     save_figure,
     setup_matplotlib,
 )
-from flowmo.plan.tasks import TASKS
+from flowmo.names import TASKS
 
 
 def prediction_curves(prediction_csv) -> dict:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flowmo.figures.common import BOAT_LABELS, FLOW_LABELS, TASK_LABELS, save_figure, setup_matplotlib
+from flowmo.figures.common import BOAT_LABELS, BOATS, FLOW_LABELS, TASK_LABELS, save_figure, setup_matplotlib
 
 FRAME_SIZE = 160
 #: Preferred flow family per task, in order; a row takes the first the grid has and no earlier row took.
@@ -22,7 +22,6 @@ PREFERENCES = {
     "square": ("double_gyre", "source_sink_pair", "turbulent_patch", "uniform", "none"),
     "zigzag": ("shear", "random_fourier", "gradient", "uniform", "none"),
 }
-BOATS = ("twin", "triangle")
 
 
 def row_flows(tasks, flows) -> dict:
@@ -41,8 +40,9 @@ def chosen_episode(arrays) -> int:
     return int(ok[0]) if ok.size else 0
 
 
-def build(trajectories: dict, cfg: dict, pdf, png) -> None:
-    """``trajectories``: {(boat, task): path of the FlowMo-WM cell's trajectories for the row's family}."""
+def build(cfg: dict, pdf, png, **trajectories) -> None:
+    """``trajectories``: ``boat/task`` = the FlowMo-WM cell's trajectories file for the row's flow family."""
+    trajectories = {tuple(key.split("/")): path for key, path in trajectories.items()}
     from flowmo.figures.overlay import draw_flow, draw_goals, draw_trail, show_frame
     from flowmo.plan.cell import cell_episodes, load_trajectories
     from flowmo.render import render

@@ -29,4 +29,22 @@ def build(name: str, cfg: dict) -> WorldModel:
     return CLASSES[name](section)
 
 
-__all__ = ["CONTEXTS", "LABELS", "MODELS", "PAPER_PARAMS", "WorldModel", "build", "n_params"]
+def model_section(cfg: dict, name: str) -> dict:
+    """A model's architecture: its own section plus the shared encoder and pose-head settings."""
+    m = cfg["models"]
+    return {**m[name], "channels": list(m["encoder_channels"]), "head_hidden": m["head_hidden"]}
+
+
+def write_param_table(cfg: dict, table) -> str:
+    """The four models' parameter counts beside the paper's, as the CSV ``table``; returns its text."""
+    from flowmo.io import write_csv
+
+    rows = []
+    for m in MODELS:
+        n = n_params(build(m, model_section(cfg, m)))
+        rows.append([m, LABELS[m], n, PAPER_PARAMS[m], f"{100 * (n / PAPER_PARAMS[m] - 1):.3f}"])
+    return write_csv(table, ("model", "label", "params", "paper_params", "rel_diff_pct"), rows)
+
+
+__all__ = ["CONTEXTS", "LABELS", "MODELS", "PAPER_PARAMS", "WorldModel", "build", "model_section", "n_params",
+           "write_param_table"]

@@ -15,20 +15,16 @@ every cell CSV of the grid to ``results/plan/summary.csv``.
 
 from __future__ import annotations
 
-import csv
-import io
-from pathlib import Path
-
 import numpy as np
 
 from flowmo.errors import FlowmoError
-from flowmo.io import atomic_write_bytes, atomic_write_text, npz_bytes
-from flowmo.names import LOS_METHODS, METHODS
+from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
+from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
 from flowmo.plan.planner import CEMPlanner, PlannerSettings
 from flowmo.plan.runner import run_los, run_planned
-from flowmo.plan.tasks import TASKS, TaskInstance, Tracker, sample_task
+from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
-from flowmo.sim import BOATS, FLOW_FAMILIES, make_flow, sample_vehicle
+from flowmo.sim import make_flow, sample_vehicle
 
 CSV_COLUMNS = ("method", "boat", "task", "flow", "episode", "success", "final_distance", "energy", "steps")
 
@@ -60,50 +56,53 @@ def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = No
     return instances, np.stack(params), flows
 
 
-def planner_settings(cfg: dict, method: str | None = None) -> tuple[PlannerSettings, int]:
-    """The shared planner's settings, with ``method``'s overrides (``plan.overrides``) if it has any."""
-    p = {**cfg["plan"]["planner"], **(cfg["plan"].get("overrides") or {}).get(method, {})}
-    settings = PlannerSettings(candidates=int(p["candidates"]), horizon=int(p["horizon"]),
-                               iterations=int(p["iterations"]), elites=int(p["elites"]),
-                               init_std=float(p["init_std"]), min_std=float(p["min_std"]),
-                               effort_weight=float(p["effort_weight"]))
-    return settings, int(p["replan_every"])
+def grid_episodes(cfg: dict, boat: str, tasks, flows, n: int):
+    """The first ``n`` episodes of every (task, flow family) cell for ``boat``, as one batch: task instances,
+    (N, P) physical parameters, flows, and each episode's task and flow family (N,) arrays."""
+    insts, params, fl, task_of, flow_of = [], [], [], [], []
+    for task in tasks:
+        for flow in flows:
+            i, p, f = cell_episodes(cfg, boat, task, flow, n)
+            insts += i
+            params.append(p)
+            fl += f
+            task_of += [task] * n
+            flow_of += [flow] * n
+    return insts, np.concatenate(params), fl, np.array(task_of), np.array(flow_of)
 
 
-def plan_device(setting: str):
-    """The torch device of a learned cell from ``plan.device`` (auto: cuda if available)."""
-    import torch
-
-    if setting == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if setting == "cuda" and not torch.cuda.is_available():
-        raise PlanError("plan.device is 'cuda' but no CUDA device is available")
-    return torch.device(setting)
+def planner_settings(planner: dict) -> tuple[PlannerSettings, int]:
+    """The planner's settings and the executed steps per decision from a ``plan.planner`` section (a learned
+    cell's job config holds its method's own, ``flowmo.stages.planner_for``)."""
+    p = dict(planner)
+    replan_every = p.pop("replan_every")
+    return PlannerSettings(**p), replan_every
 
 
-def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, checkpoint=None, log=print) -> dict:
-    """Run the cell's episodes under ``method`` (a trained model file for learned methods)."""
+def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file=None, log=print) -> dict:
+    """Run the cell's episodes under ``method`` (its trained ``model_file`` for learned methods)."""
     check_cell(method, boat, task, flow)
     instances, params, flows = cell_episodes(cfg, boat, task, flow)
     n = len(instances)
     dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
     boats = [boat] * n
     if method in LOS_METHODS:
-        if checkpoint is not None:
-            raise PlanError(f"{method} is a LOS controller and takes no model checkpoint")
+        if model_file is not None:
+            raise PlanError(f"{method} is a LOS controller and takes no model file")
         res = run_los(method, boats, params, flows, instances, dt, substeps)
     else:
-        if checkpoint is None:
-            raise PlanError(f"{method} is a learned planner and needs its trained model (--checkpoint)")
+        if model_file is None:
+            raise PlanError(f"{method} is a learned planner and needs its trained model (--in model_file=...)")
         import torch
 
+        from flowmo.device import resolve_device
         from flowmo.plan.predictor import ModelPredictor
         from flowmo.train import load_model
 
-        device = plan_device(cfg["plan"]["device"])
-        model, _ = load_model(checkpoint, expect_model=method, device=device)
-        settings, replan_every = planner_settings(cfg, method)
-        predictor = ModelPredictor(model, boats, int(cfg["render"]["size"]), device=device)
+        device = resolve_device(cfg["plan"]["device"], "plan.device")
+        model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
+        settings, replan_every = planner_settings(cfg["plan"]["planner"])
+        predictor = ModelPredictor(model, boats, made["image_size"], device=device)
         planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner", method, boat,
                                                                           task, flow))
         log(f"{method}/{boat}/{task}/{flow}: {n} episodes, planner {settings}, replanning every {replan_every} "
@@ -115,14 +114,10 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, checkpoint
     return res
 
 
-def cell_csv(method, boat, task, flow, res) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
-    for i in range(len(res["success"])):
-        w.writerow([method, boat, task, flow, i, int(res["success"][i]), f"{res['final_distance'][i]:.6f}",
-                    f"{res['energy'][i]:.6f}", int(res["steps"][i])])
-    return buf.getvalue()
+def cell_rows(method, boat, task, flow, res) -> list[list]:
+    """One row (CSV_COLUMNS) per episode of a cell's results."""
+    return [[method, boat, task, flow, i, int(res["success"][i]), f"{res['final_distance'][i]:.6f}",
+             f"{res['energy'][i]:.6f}", int(res["steps"][i])] for i in range(len(res["success"]))]
 
 
 def trajectory_arrays(res) -> dict:
@@ -138,11 +133,11 @@ def trajectory_arrays(res) -> dict:
     }
 
 
-def write_cell(cfg, method, boat, task, flow, out_csv, out_trajectories, checkpoint=None, log=print) -> dict:
-    """Run one cell and write its CSV and trajectories atomically (trajectories first, the CSV last)."""
-    res = run_cell(cfg, method, boat, task, flow, checkpoint, log)
-    atomic_write_bytes(out_trajectories, npz_bytes(trajectory_arrays(res)))
-    atomic_write_text(out_csv, cell_csv(method, boat, task, flow, res))
+def write_cell(cfg, method, boat, task, flow, csv, trajectories, model_file=None, log=print) -> dict:
+    """Run one cell and write its ``csv`` and ``trajectories`` atomically (trajectories first, the CSV last)."""
+    res = run_cell(cfg, method, boat, task, flow, model_file, log)
+    atomic_write_bytes(trajectories, npz_bytes(trajectory_arrays(res)))
+    write_csv(csv, CSV_COLUMNS, cell_rows(method, boat, task, flow, res))
     return res
 
 
@@ -161,11 +156,6 @@ def load_trajectories(path) -> dict:
     return arrays
 
 
-def instance_of(arrays: dict, i: int, task: str) -> TaskInstance:
-    g = arrays["goals"][i, : int(arrays["n_goals"][i])].astype(np.float64)
-    return TaskInstance(task, arrays["poses"][i, 0].astype(np.float64), g)
-
-
 # ---- the grid's summary -------------------------------------------------------------------------------------
 
 SUMMARY_COLUMNS = ("method", "boat", "task", "flow", "episodes", "successes", "success_pct", "failure_pct",
@@ -173,6 +163,8 @@ SUMMARY_COLUMNS = ("method", "boat", "task", "flow", "episodes", "successes", "s
 
 
 def read_cells(paths) -> list[dict]:
+    import csv
+
     rows = []
     for p in sorted(map(str, paths)):
         with open(p, newline="") as f:
@@ -187,15 +179,15 @@ def read_cells(paths) -> list[dict]:
     return rows
 
 
-def summarize(paths, out) -> str:
-    """Aggregate cell CSVs to the paper's quantities; write ``out`` (CSV) and return its text.
+def summarize(*cells, summary) -> str:
+    """Aggregate the ``cells``' CSVs to the paper's quantities; write ``summary`` (CSV) and return its text.
 
     Rows with task = flow = "all": per method and boat (the planning table): success %, final distance
     averaged over all episodes, energy and steps averaged over successful episodes (empty if none).
     Rows per task (flow "all": the success-per-task panels) and per flow family (task "all": the
     failure-by-flow heatmaps) carry the same columns.
     """
-    rows = read_cells(paths)
+    rows = read_cells(cells)
     method = np.array([r["method"] for r in rows])
     boat = np.array([r["boat"] for r in rows])
     task = np.array([r["task"] for r in rows])
@@ -230,10 +222,4 @@ def summarize(paths, out) -> str:
                 out_rows.append([m, b, t, f, n, k, f"{100 * k / n:.2f}", f"{100 * (n - k) / n:.2f}",
                                  f"{dist[sel].mean():.4f}", f"{energy[ok].mean():.3f}" if k else "",
                                  f"{steps[ok].mean():.2f}" if k else ""])
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(SUMMARY_COLUMNS)
-    w.writerows(out_rows)
-    text = buf.getvalue()
-    atomic_write_text(Path(out), text)
-    return text
+    return write_csv(summary, SUMMARY_COLUMNS, out_rows)

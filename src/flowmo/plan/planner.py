@@ -30,13 +30,15 @@ from flowmo.sim import WORKSPACE
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    candidates: int = 512
-    horizon: int = 45
-    iterations: int = 4
-    elites: int = 64
-    init_std: float = 0.6
-    min_std: float = 0.05
-    effort_weight: float = 0.01
+    """The planner's budget and sampling (``plan.planner`` in the config, where their values live)."""
+
+    candidates: int
+    horizon: int
+    iterations: int
+    elites: int
+    init_std: float
+    min_std: float
+    effort_weight: float
 
 
 def route_cost(pos: np.ndarray, goals: np.ndarray, idx: np.ndarray, n_goals: np.ndarray) -> np.ndarray:

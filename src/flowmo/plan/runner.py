@@ -12,7 +12,7 @@ import numpy as np
 
 from flowmo.plan.los import LOSController
 from flowmo.plan.tasks import TaskInstance, Tracker
-from flowmo.sim import STATE_DIM, WORKSPACE, Dynamics
+from flowmo.sim import STATE_DIM, Dynamics
 
 
 def run_episodes(policy, boats, params: np.ndarray, flows, instances: list[TaskInstance], dt: float,
@@ -82,22 +82,3 @@ def run_planned(predictor, planner, boats, params, flows, instances, dt, substep
         return plan["mean"][:, k]
 
     return run_episodes(policy, boats, params, flows, instances, dt, substeps, observe=predictor.observe)
-
-
-class OraclePredictor:
-    """The true simulator as the planner's model: a privileged oracle, for tests of planner and cost only."""
-
-    def __init__(self, boats, params, flows, dt, substeps, candidates):
-        rep = lambda xs: [x for x in xs for _ in range(candidates)]
-        self.dyn = Dynamics(rep(list(boats)), np.repeat(params, candidates, axis=0), rep(list(flows)), dt, substeps)
-        self.state = None
-
-    def observe(self, state, action=None):
-        self.state = state
-
-    def __call__(self, cand):
-        E, N, Hp, _ = cand.shape
-        traj = self.dyn.rollout(np.repeat(self.state, N, axis=0), cand.reshape(E * N, Hp, 3))
-        poses = np.stack([traj[..., 0] / WORKSPACE, traj[..., 1] / WORKSPACE, np.cos(traj[..., 2]),
-                          np.sin(traj[..., 2])], axis=-1)
-        return poses.reshape(E, N, Hp + 1, 4)

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TASKS = ("reach", "station_keeping", "square", "zigzag")
+from flowmo.names import TASKS
+
 GOAL_RADIUS = 0.65
 HOLD_STEPS = 30
 STEP_LIMITS = {"reach": 300, "station_keeping": 300, "square": 600, "zigzag": 600}

@@ -26,20 +26,8 @@ from dataclasses import field as dc_field
 
 import numpy as np
 
+from flowmo.names import FLOW_FAMILIES
 from flowmo.sim import fastmath
-
-FLOW_FAMILIES = (
-    "none",
-    "uniform",
-    "vortex",
-    "double_gyre",
-    "source_sink",
-    "source_sink_pair",
-    "gradient",
-    "shear",
-    "turbulent_patch",
-    "random_fourier",
-)
 
 CENTRE = 5.0  # workspace centre (both axes)
 
@@ -143,17 +131,25 @@ class Uniform(FlowFamily):
         return p["speed"] * c * one, p["speed"] * s * one
 
 
-class Vortex(FlowFamily):
-    name = "vortex"
+class OnePole(FlowFamily):
+    """A family with one pole at (cx, cy): signed peak speed U, core radius R (``_sample_pole``), and its
+    field ``profile`` about the pole."""
+
+    profile = None
 
     def sample(self, rng, cfg):
-        return _sample_pole(rng, cfg, "vortex")
+        return _sample_pole(rng, cfg, self.name)
 
-    @staticmethod
-    def field(p, x, y):
-        """Gaussian vortex about (cx, cy) with core radius R and signed peak speed U:
-        V = (U/R) exp((1 - rho^2/R^2)/2) (-(y - cy), x - cx).  Divergence-free."""
-        return _gauss_swirl(x, y, p["cx"], p["cy"], p["speed"], p["radius"])
+    def field(self, p, x, y):
+        """The family's ``profile`` (its class states the formula) about the instance's pole."""
+        return self.profile(x, y, p["cx"], p["cy"], p["speed"], p["radius"])
+
+
+class Vortex(OnePole):
+    """Gaussian vortex about (cx, cy) with core radius R and signed peak speed U:
+    V = (U/R) exp((1 - rho^2/R^2)/2) (-(y - cy), x - cx).  Divergence-free."""
+
+    name, profile = "vortex", staticmethod(_gauss_swirl)
 
 
 class DoubleGyre(FlowFamily):
@@ -188,17 +184,11 @@ class DoubleGyre(FlowFamily):
         return c * u1 - s * u2, s * u1 + c * u2
 
 
-class SourceSink(FlowFamily):
-    name = "source_sink"
+class SourceSink(OnePole):
+    """Regularized source (U > 0) or sink (U < 0) at (cx, cy):
+    V = (U/R) exp((1 - rho^2/R^2)/2) (x - cx, y - cy); radial speed peaks at |U| on rho = R."""
 
-    def sample(self, rng, cfg):
-        return _sample_pole(rng, cfg, "source_sink")
-
-    @staticmethod
-    def field(p, x, y):
-        """Regularized source (U > 0) or sink (U < 0) at (cx, cy):
-        V = (U/R) exp((1 - rho^2/R^2)/2) (x - cx, y - cy); radial speed peaks at |U| on rho = R."""
-        return _gauss_radial(x, y, p["cx"], p["cy"], p["speed"], p["radius"])
+    name, profile = "source_sink", staticmethod(_gauss_radial)
 
 
 class SourceSinkPair(FlowFamily):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-BOATS = ("twin", "triangle")
+from flowmo.names import BOATS
 
 #: Physical parameters sampled per episode, in the order of ``VehicleParams.values``.
 #: mass [kg]; inertia: yaw moment of inertia [kg m^2]; X_u, X_uu: linear and

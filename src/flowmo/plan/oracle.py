@@ -1,0 +1,30 @@
+"""The true simulator as the planner's model: a privileged diagnostic, never a method of the grid.
+
+It gives the planner perfect predictions, so its success at a budget is the best any world model could reach
+with the shared planner at that budget (the planner's ceiling). The tests use it to check the planner and
+its cost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowmo.sim import Dynamics
+from flowmo.windows import pose_targets
+
+
+class OraclePredictor:
+    """Predicts candidates' poses by simulating them from the episodes' true states, flows and parameters."""
+
+    def __init__(self, boats, params, flows, dt, substeps, candidates):
+        rep = lambda xs: [x for x in xs for _ in range(candidates)]  # noqa: E731
+        self.dyn = Dynamics(rep(list(boats)), np.repeat(params, candidates, axis=0), rep(list(flows)), dt, substeps)
+        self.state = None
+
+    def observe(self, state, action=None):
+        self.state = state
+
+    def __call__(self, cand):
+        E, N, Hp, _ = cand.shape
+        traj = self.dyn.rollout(np.repeat(self.state, N, axis=0), cand.reshape(E * N, Hp, 3))
+        return pose_targets(traj).reshape(E, N, Hp + 1, 4)

@@ -1,0 +1,133 @@
+"""The workflow's stages: for each one, the library function that runs it and the config it depends on.
+
+This table is the one place that says which configuration a stage reads. The workflow's rules build their
+``params`` from it (``job_config``), so a job reruns exactly when a value it reads changes; the ``flowmo``
+command reads the same table to hand each library function the same values. Stage names are the rules'
+names; the command's verb is the name with dashes (``plan_cell_learned`` -> ``flowmo plan-cell-learned``).
+
+A stage's ``sections`` are config paths: ``"seed"`` is a whole top-level section, ``"plan.episodes"`` one key
+of it, and ``{model}`` or ``{method}`` stand for the job's identity (its wildcards). ``job_config`` keeps
+exactly these paths, so one model's training sees only its own architecture and a LOS cell sees neither the
+renderer nor the planner. Cheap to import: no torch, no numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from flowmo.errors import FlowmoError
+from flowmo.names import BOATS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
+
+#: The choices of each identity a stage can take (its wildcards).
+IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS, "boat": BOATS, "task": TASKS,
+              "flow": FLOW_FAMILIES}
+
+ARCHITECTURE = ("models.encoder_channels", "models.head_hidden", "models.{model}")
+TRAINING = ("seed", "render", "windows", *ARCHITECTURE, "train")
+EVALUATION = (*TRAINING, "eval")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: ``function`` ("module:name") called with its job config as ``cfg`` (if it has
+    ``sections``), its identities, and its inputs and outputs as keyword arguments."""
+
+    function: str
+    help: str
+    sections: tuple = ()
+    ids: tuple = ()
+    #: Identities fixed by the stage itself (the ablation is FlowMo-WM's).
+    fixed: tuple = ()
+    #: Whether it runs torch (its threads follow the rule's ``threads``).
+    torch: bool = False
+
+
+STAGES = {
+    "generate_dataset": Stage("flowmo.data:generate_dataset", "simulate one split's episodes into a dataset",
+                              ("seed", "sim", "data"), ids=("split",), torch=True),
+    "train": Stage("flowmo.train:train", "train one world model on the training split", TRAINING, ("model",),
+                   torch=True),
+    "count_params": Stage("flowmo.models:write_param_table", "the four models' parameter counts against the "
+                          "paper's", ("models",), torch=True),
+    "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
+                      EVALUATION, ("model",), torch=True),
+    "gather_prediction": Stage("flowmo.evaluate:gather_prediction", "all models' prediction CSVs in one"),
+    "ablation": Stage("flowmo.evaluate:ablation", "FlowMo-WM with inferred, zero and shuffled context",
+                      EVALUATION, fixed=(("model", "flowmo"),), torch=True),
+    "probes": Stage("flowmo.probes:run_probes", "frozen linear probes of every model's latents",
+                    ("seed", "render", "windows", "models", "train", "eval"), torch=True),
+    "plan_cell_los": Stage("flowmo.plan.cell:write_cell", "one LOS cell of the planning grid",
+                           ("seed", "sim", "plan.episodes"), ("method", "boat", "task", "flow")),
+    "plan_cell_learned": Stage("flowmo.plan.cell:write_cell", "one learned cell of the planning grid",
+                               ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.planner"),
+                               ("method", "boat", "task", "flow"), torch=True),
+    "summarize_plan": Stage("flowmo.plan.cell:summarize", "the planning cells' CSVs into the grid's summary"),
+    "tab_planning": Stage("flowmo.figures.planning_table:build", "the planning table (Table 1)"),
+    "tab_ablation": Stage("flowmo.figures.ablation_table:build", "the context-ablation table"),
+    "tab_probes": Stage("flowmo.figures.probe_table:build", "the probe table"),
+    "tab_params": Stage("flowmo.figures.params_table:build", "the parameter-count table"),
+    "fig_prediction_success": Stage("flowmo.figures.prediction_success:build", "prediction and success figure"),
+    "fig_failure_by_flow": Stage("flowmo.figures.failure_by_flow:build", "failure-by-flow heatmaps"),
+    "fig_qualitative_rollouts": Stage("flowmo.figures.qualitative_rollouts:build", "qualitative rollouts figure",
+                                      ("seed", "sim", "plan.flows")),
+    "fig_experimental_setup": Stage("flowmo.figures.experimental_setup:build", "experimental-setup figure",
+                                    ("seed", "sim")),
+    "fig_architecture": Stage("flowmo.figures.architecture:build", "architecture figure", ARCHITECTURE,
+                              fixed=(("model", "flowmo"),), torch=True),
+    "paper_numbers": Stage("flowmo.figures.numbers:write_numbers", "every number of the paper as a macro"),
+    "claims": Stage("flowmo.figures.claims:write_claims", "check each of the paper's claims"),
+    "paper": Stage("flowmo.paper:build_paper", "the paper's PDF with latexmk"),
+    "conda_env": Stage("flowmo.condaenv:write_conda_env", "the rules' conda environment from environment.lock"),
+    "inspect_dataset": Stage("flowmo.data:describe_dataset", "verify a dataset against its manifest"),
+}
+
+
+class StageError(FlowmoError, ValueError):
+    """A job identity that the stage does not know."""
+
+
+def identities(stage: str, given: dict) -> dict:
+    """The job's identities: ``given`` (checked against their choices) plus the stage's fixed ones."""
+    st = STAGES[stage]
+    ids = dict(st.fixed)
+    for key in st.ids:
+        value = given.get(key)
+        if value not in IDENTITIES[key]:
+            raise StageError(f"{stage}: {key} {value!r} is not one of {IDENTITIES[key]}")
+        ids[key] = value
+    return ids
+
+
+def planner_for(cfg: dict, method: str) -> dict:
+    """The shared planner's settings for ``method``: ``plan.planner`` with ``plan.overrides[method]`` over it.
+
+    The one place where a method's planner overrides are merged.
+    """
+    return {**cfg["plan"]["planner"], **cfg["plan"]["overrides"].get(method, {})}
+
+
+def job_config(cfg: dict, stage: str, **given) -> dict:
+    """The config one job of ``stage`` depends on: exactly the stage's paths, for the job's identities.
+
+    Keys are sorted, so equal configs give equal parameters. A learned cell's ``plan.planner`` is the
+    method's own (``planner_for``).
+    """
+    st = STAGES[stage]
+    ids = identities(stage, given)
+    out: dict = {}
+    for path in st.sections:
+        keys = path.format(**ids).split(".")
+        node, dst = cfg, out
+        for k in keys[:-1]:
+            node = node[k]
+            dst = dst.setdefault(k, {})
+        dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else node[keys[-1]]
+    return _sorted(out)
+
+
+def _sorted(node):
+    if isinstance(node, dict):
+        return {k: _sorted(node[k]) for k in sorted(node)}
+    if isinstance(node, list):
+        return [_sorted(v) for v in node]
+    return node
