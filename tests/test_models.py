@@ -134,10 +134,35 @@ def test_rssm_samples_in_training_and_is_deterministic_in_eval(cfg, batcher):
     with torch.no_grad():
         a, aux = m(*args)
         assert torch.equal(a, m(*args)[0])
-    assert aux["kl"] >= cfg["models"]["rssm"]["free_nats"]
     m.train()
     with torch.no_grad():
         assert not torch.equal(m(*args)[0], m(*args)[0])
+
+
+def test_rssm_kl_is_the_closed_form_of_two_diagonal_gaussians():
+    from flowmo.models.rssm import gaussian_kl
+
+    g = torch.Generator().manual_seed(3)
+    qm, pm = torch.randn(5, 7, generator=g), torch.randn(5, 7, generator=g)
+    qs, ps = torch.rand(5, 7, generator=g) + 0.1, torch.rand(5, 7, generator=g) + 0.1
+    ref = torch.distributions.kl_divergence(torch.distributions.Normal(qm, qs), torch.distributions.Normal(pm, ps))
+    torch.testing.assert_close(gaussian_kl(qm, qs, pm, ps), ref.sum(-1))
+    # one dimension by hand: KL(N(0, 1) || N(1, 2^2)) = log 2 + (1 + 1) / 8 - 1/2
+    one = gaussian_kl(torch.zeros(1, 1), torch.ones(1, 1), torch.ones(1, 1), torch.full((1, 1), 2.0))
+    assert one.item() == pytest.approx(np.log(2) + 2 / 8 - 0.5)
+    assert gaussian_kl(qm, qs, qm, qs).abs().max() < 1e-6, "zero for equal distributions"
+
+
+def test_free_nats_clamp_binds_below_and_only_below():
+    from flowmo.models.rssm import free_bits
+
+    kl = torch.tensor([[0.2, 3.0], [0.5, 1.5]], requires_grad=True)
+    loss = free_bits(kl, 1.0)
+    assert loss.item() == pytest.approx((1.0 + 3.0 + 1.0 + 1.5) / 4), "steps below 1 nat count as 1 nat"
+    assert loss.item() > kl.mean().item(), "the clamp binds here"
+    loss.backward()
+    assert torch.equal(kl.grad, torch.tensor([[0.0, 0.25], [0.0, 0.25]])), "no gradient where it binds"
+    assert free_bits(torch.tensor([2.0, 4.0]), 1.0).item() == pytest.approx(3.0), "above it, the plain mean"
 
 
 def test_simnorm_and_encoder_coordinates():

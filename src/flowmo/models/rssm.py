@@ -28,6 +28,16 @@ def _gaussian(params):
     return mean, fn.softplus(raw) + MIN_STD
 
 
+def gaussian_kl(qm, qs, pm, ps):
+    """KL(q || p) of diagonal Gaussians q = N(qm, qs^2), p = N(pm, ps^2), summed over the last dimension."""
+    return (torch.log(ps / qs) + (qs ** 2 + (qm - pm) ** 2) / (2 * ps ** 2) - 0.5).sum(-1)
+
+
+def free_bits(kl, free_nats: float):
+    """The KL loss term: each step's KL clamped below at ``free_nats``, averaged (no gradient below it)."""
+    return torch.clamp(kl, min=free_nats).mean()
+
+
 class RSSM(WorldModel):
     offsets = HISTORY
 
@@ -54,8 +64,7 @@ class RSSM(WorldModel):
             h = self.cell(torch.cat([s, hist_actions[:, k]], dim=-1), h)
             pm, ps = _gaussian(self.prior_net(h))
             qm, qs = _gaussian(self.post_net(torch.cat([h, emb[:, k]], dim=-1)))
-            kl = (torch.log(ps / qs) + (qs ** 2 + (qm - pm) ** 2) / (2 * ps ** 2) - 0.5).sum(-1)
-            kls.append(kl)
+            kls.append(gaussian_kl(qm, qs, pm, ps))
             s = self._sample(qm, qs)
         kl = torch.stack(kls, dim=1)  # (B, 32)
         return h, s, kl
@@ -68,5 +77,5 @@ class RSSM(WorldModel):
             h = self.cell(torch.cat([s, fut_actions[:, t]], dim=-1), h)
             s = self._sample(*_gaussian(self.prior_net(h)))
             poses.append(self.head(torch.cat([h, s], dim=-1)))
-        aux = {"kl": torch.clamp(kl, min=self.free_nats).mean(), "kl_raw": kl.mean().detach()}
+        aux = {"kl": free_bits(kl, self.free_nats), "kl_raw": kl.mean().detach()}
         return torch.stack(poses, dim=1), aux
