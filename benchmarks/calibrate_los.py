@@ -34,13 +34,11 @@ PAPER = {
     ("oracle_los", "triangle"): (100.0, 0.513, 141.6, 288.8),
 }
 STRENGTH_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, np.inf)
-_GRID = np.stack(np.meshgrid(np.linspace(0, 10, 41), np.linspace(0, 10, 41)), -1).reshape(-1, 2)
 
 
 def flow_strength(boat, params, flows):
     """Each episode's flow strength: the flow's peak speed over the workspace over the boat's top speed."""
-    peak = np.array([np.hypot(*f.velocity(_GRID).T).max() for f in flows])
-    return peak / top_speed(boat, params)
+    return np.array([f.peak_speed() for f in flows]) / top_speed(boat, params)
 
 
 def main():

@@ -13,14 +13,10 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from flowmo.config import REPO_ROOT, load
 from flowmo.names import BOATS, FLOW_FAMILIES, TASKS
 from flowmo.plan.cell import grid_episodes, planner_settings
-from flowmo.plan.oracle import OraclePredictor
-from flowmo.plan.planner import CEMPlanner
-from flowmo.plan.runner import run_planned
+from flowmo.plan.oracle import run_oracle_planned
 from flowmo.seeding import rng_for
 from flowmo.stats import wilson
 
@@ -44,9 +40,8 @@ def main():
         t0 = time.perf_counter()
         insts, params, flows, task_of, _ = grid_episodes(cfg, boat, TASKS, args.flows, args.episodes)
         n = len(insts)
-        predictor = OraclePredictor([boat] * n, params, flows, dt, sub, settings.candidates)
-        planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner-ceiling", boat))
-        ok = run_planned(predictor, planner, [boat] * n, params, flows, insts, dt, sub, replan_every)["success"]
+        ok = run_oracle_planned(boat, insts, params, flows, settings, replan_every,
+                                rng_for(cfg["seed"], "planner-ceiling", boat), dt, sub)["success"]
         lo, hi = wilson(ok.sum(), n)
         print(f"{boat}: {100 * ok.mean():5.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] of {n} episodes "
               f"({time.perf_counter() - t0:.0f} s)")

@@ -9,7 +9,6 @@ import pytest
 
 from flowmo.config import REPO_ROOT, default_config
 
-SNAKEFILE = REPO_ROOT / "workflow" / "Snakefile"
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
 
 

@@ -132,16 +132,11 @@ PLANNER_FLOORS = {"twin": 5, "triangle": 11}
 @pytest.mark.parametrize("boat", BOATS)
 def test_sampling_planner_with_the_true_simulator_reaches_its_floor(boat):
     """The planner and its cost apart from learning: the privileged simulator as the model."""
-    from flowmo.plan.oracle import OraclePredictor
-    from flowmo.plan.planner import CEMPlanner
-    from flowmo.plan.runner import run_planned
+    from flowmo.plan.oracle import run_oracle_planned
 
     insts, params, flows = _floor_episodes(boat, 1)
-    n = len(insts)
     settings = _settings(candidates=64, horizon=30, iterations=3, elites=8)
-    predictor = OraclePredictor([boat] * n, params, flows, 0.1, 2, settings.candidates)
-    planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(2, "floor", boat))
-    res = run_planned(predictor, planner, [boat] * n, params, flows, insts, 0.1, 2, replan_every=5)
+    res = run_oracle_planned(boat, insts, params, flows, settings, 5, rng_for(2, "floor", boat), 0.1, 2)
     assert res["success"].sum() >= PLANNER_FLOORS[boat], res["success"].reshape(len(TASKS), -1)
     assert np.all(np.abs(res["actions"]) <= 1.0)
     if boat == "twin":

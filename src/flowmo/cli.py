@@ -24,11 +24,9 @@ import inspect
 import os
 import sys
 
+from flowmo.config import RUN_CONFIG_VARIABLE
 from flowmo.errors import FlowmoError
-from flowmo.stages import IDENTITIES, STAGES
-
-#: The environment variable through which the workflow hands its jobs the run config.
-RUN_CONFIG_VARIABLE = "FLOWMO_RUN_CONFIG"
+from flowmo.stages import IDENTITIES, STAGES, job_config
 
 
 class UsageError(FlowmoError, ValueError):
@@ -49,7 +47,6 @@ def _pairs(items, flag) -> dict:
 
 def _config(args, stage):
     from flowmo.config import ConfigError, load, read_run_config
-    from flowmo.stages import job_config
 
     if not STAGES[stage].sections:
         if args.run_config or args.configfile:
@@ -75,7 +72,8 @@ def run(stage: str, args) -> None:
     fn = getattr(importlib.import_module(module), name)
     kwargs = {**{k: getattr(args, k) for k in st.ids}, **_pairs(args.inputs, "--in"), **_pairs(args.outputs, "--out")}
     cfg = _config(args, stage)
-    params = inspect.signature(fn).parameters
+    signature = inspect.signature(fn)
+    params = signature.parameters
     if cfg is not None:
         kwargs["cfg"] = cfg
     if "log" in params:
@@ -86,7 +84,7 @@ def run(stage: str, args) -> None:
     if unknown:
         raise UsageError(f"{stage}: unknown input or output {', '.join(unknown)} (it takes {wants})")
     try:
-        inspect.signature(fn).bind(*args.paths, **kwargs)
+        signature.bind(*args.paths, **kwargs)
     except TypeError as e:
         raise UsageError(f"{stage}: {e} (it takes {wants})") from None
     result = fn(*args.paths, **kwargs)
@@ -99,7 +97,7 @@ def parser() -> argparse.ArgumentParser:
     sub = top.add_subparsers(dest="verb", required=True)
     for stage, st in STAGES.items():
         p = sub.add_parser(stage.replace("_", "-"), help=st.help)
-        p.set_defaults(stage=stage)
+        p.set_defaults(stage=stage, run_config=None, configfile=[], threads=None)
         for key in st.ids:
             p.add_argument(f"--{key}", required=True, choices=IDENTITIES[key])
         p.add_argument("paths", nargs="*", help="input files given by position (where the stage takes a list)")
@@ -116,9 +114,6 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    for absent in ("run_config", "threads"):
-        args.__dict__.setdefault(absent, None)
-    args.__dict__.setdefault("configfile", [])
     try:
         run(args.stage, args)
     except FlowmoError as e:

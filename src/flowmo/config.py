@@ -28,6 +28,10 @@ SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
 DEFAULT_CONFIG_PATH = REPO_ROOT / "config" / "config.yaml"
 
 
+#: The environment variable through which the workflow hands its jobs the path of the run config.
+RUN_CONFIG_VARIABLE = "FLOWMO_RUN_CONFIG"
+
+
 class ConfigError(FlowmoError, ValueError):
     """A config that does not match the schema or is inconsistent."""
 

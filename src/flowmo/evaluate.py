@@ -135,20 +135,25 @@ def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[list
     return rows
 
 
-def eval_setup(cfg: dict, data, model: str, model_file):
-    """What every evaluation of a model on the test split starts from: the test dataset, the batcher, the
-    evaluation windows and the trained model (checked against ``cfg``) on ``train.device``."""
+def eval_setup(cfg: dict, data):
+    """What every evaluation on the test split starts from: the test dataset, the batcher on ``train.device``
+    and the evaluation windows (loaded once per job, whatever the number of models)."""
     ds = load_dataset(data, expect={"split": "test"})
-    dev = resolve_device(cfg["train"]["device"], "train.device")
-    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"], dev)
-    net, _ = load_model(model_file, expect_model=model, cfg=cfg, device=dev)
-    return ds, batcher, eval_windows(ds, cfg), net
+    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"],
+                            resolve_device(cfg["train"]["device"], "train.device"))
+    return ds, batcher, eval_windows(ds, cfg)
+
+
+def eval_model(cfg: dict, model: str, model_file, batcher):
+    """The trained ``model`` from ``model_file``, checked against ``cfg``, on the batcher's device."""
+    return load_model(model_file, expect_model=model, cfg=cfg, device=batcher.device)[0]
 
 
 def evaluate_model(model: str, cfg: dict, model_file, data, prediction, log=print) -> Path:
     """Per-horizon prediction metrics of one model on the test split ``data``: CSV ``prediction``
     (model, h, metric, mean, lo, hi)."""
-    _, batcher, windows, net = eval_setup(cfg, data, model, model_file)
+    _, batcher, windows = eval_setup(cfg, data)
+    net = eval_model(cfg, model, model_file, batcher)
     chunk = int(cfg["eval"]["batch"])
     state, fut, target = encode_all(net, batcher, windows, chunk)
     rows = metric_rows(model, rollout_all(net, state, fut, chunk), target, windows[:, 0], cfg, model)
@@ -161,7 +166,8 @@ def evaluate_model(model: str, cfg: dict, model_file, data, prediction, log=prin
 def ablation(cfg: dict, model_file, data, table, log=print) -> Path:
     """FlowMo-WM with inferred, zero and shuffled context on the same windows: CSV ``table``
     (context, h, metric, mean, lo, hi)."""
-    _, batcher, windows, net = eval_setup(cfg, data, "flowmo", model_file)
+    _, batcher, windows = eval_setup(cfg, data)
+    net = eval_model(cfg, "flowmo", model_file, batcher)
     write_csv(table, ("context", *COLUMNS), context_ablation(net, batcher, windows, cfg, log))
     return Path(table)
 

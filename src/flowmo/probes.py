@@ -29,7 +29,7 @@ from sklearn.metrics import r2_score
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from flowmo.evaluate import EvaluationError, encode_all, eval_setup
+from flowmo.evaluate import EvaluationError, encode_all, eval_model, eval_setup
 from flowmo.io import write_csv
 
 TARGETS = ("momentum", "local_flow", "drift")
@@ -65,15 +65,16 @@ def fit_probe(x_fit, y_fit, x_score, y_score, alphas) -> float:
 def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
     """Probe every model of ``model_files`` (name=file) on the test split ``data``: CSV ``table``
     (model, features, target, r2, n_fit, n_score)."""
+    ds, batcher, windows = eval_setup(cfg, data)
+    fit = windows[:, 0] % 2 == 0
+    if fit.all() or not fit.any():
+        raise EvaluationError("probes need evaluation windows from both even and odd test episodes")
+    lo, hi, n = cfg["eval"]["probe_alphas"]
+    alphas = np.logspace(lo, hi, int(n))
+    targets = probe_targets(ds, windows)
     rows = []
     for name, path in model_files.items():
-        ds, batcher, windows, net = eval_setup(cfg, data, name, path)
-        fit = windows[:, 0] % 2 == 0
-        if fit.all() or not fit.any():
-            raise EvaluationError("probes need evaluation windows from both even and odd test episodes")
-        lo, hi, n = cfg["eval"]["probe_alphas"]
-        alphas = np.logspace(lo, hi, int(n))
-        targets = probe_targets(ds, windows)
+        net = eval_model(cfg, name, path, batcher)
         state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]))[0]
         for fname, x in features(name, state).items():
             for tname in TARGETS:

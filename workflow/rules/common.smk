@@ -3,14 +3,14 @@
 import os
 import sys
 
-from flowmo.config import validate as validate_config, write_run_config
+from flowmo.config import RUN_CONFIG_VARIABLE, validate as validate_config, write_run_config
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SPLITS, TASKS
 from flowmo.stages import STAGES, job_config
 
 # The config is validated once, here (the schema and what it cannot say), and written as this run's config
 # file, named by its content's hash; every job's `flowmo` verb reads it from the path in $FLOWMO_RUN_CONFIG.
 validate_config(config)
-os.environ["FLOWMO_RUN_CONFIG"] = str(write_run_config(config, os.path.join(".snakemake", "flowmo")))
+os.environ[RUN_CONFIG_VARIABLE] = str(write_run_config(config, os.path.join(".snakemake", "flowmo")))
 
 # Rules call `flowmo`; the bin folder of the Python that runs Snakemake goes first on PATH, so the
 # workflow works from a virtualenv whether or not it is activated.

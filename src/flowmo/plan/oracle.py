@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flowmo.plan.planner import CEMPlanner
+from flowmo.plan.runner import run_planned
 from flowmo.sim import Dynamics
 from flowmo.windows import pose_targets
 
@@ -28,3 +30,11 @@ class OraclePredictor:
         E, N, Hp, _ = cand.shape
         traj = self.dyn.rollout(np.repeat(self.state, N, axis=0), cand.reshape(E * N, Hp, 3))
         return pose_targets(traj).reshape(E, N, Hp + 1, 4)
+
+
+def run_oracle_planned(boat: str, instances, params, flows, settings, replan_every: int, rng, dt, substeps) -> dict:
+    """The shared planner over the true simulator for a batch of ``boat``'s episodes (its ceiling)."""
+    n = len(instances)
+    predictor = OraclePredictor([boat] * n, params, flows, dt, substeps, settings.candidates)
+    planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng)
+    return run_planned(predictor, planner, [boat] * n, params, flows, instances, dt, substeps, replan_every)

@@ -348,6 +348,10 @@ class Flow:
     family: str
     params: dict = dc_field(default_factory=dict)
 
+    def peak_speed(self) -> float:
+        """The instance's peak speed over the workspace (the 41 x 41 grid that normalizes the fields)."""
+        return _peak_speed(FAMILIES[self.family].field, prepare(self.params))
+
     def velocity(self, xy) -> np.ndarray:
         xy = np.asarray(xy, dtype=np.float64)
         if xy.shape[-1:] != (2,):
