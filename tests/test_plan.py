@@ -64,6 +64,45 @@ def test_every_los_controller_reaches_a_goal_without_flow(method, boat):
         assert np.all(res["actions"][..., 2] == 0.0)
 
 
+def test_nominal_surge_model_is_the_centre_of_the_default_boats_and_inverts():
+    """The estimator's and the compensation's nominal boat is the default profile's (one fact, one place)."""
+    from flowmo.config import default_config
+    from flowmo.plan.los import NOMINAL, nominal_command, nominal_speed
+
+    boats = default_config()["sim"]["boats"]
+    for boat in BOATS:
+        for key, value in NOMINAL.items():
+            assert value == pytest.approx(np.mean(boats[boat][key])), (boat, key)
+    c = np.linspace(0.0, 1.0, 11)
+    np.testing.assert_allclose(nominal_command(nominal_speed(c, 2.0), 2.0), c, atol=1e-12)
+
+
+def test_current_estimate_converges_to_a_uniform_current_on_the_nominal_boat():
+    """Belleter-style estimate: ground velocity minus the nominal model's water velocity is the current."""
+    from flowmo.plan.los import NOMINAL
+    from flowmo.sim import STATE_DIM, Dynamics
+    from flowmo.sim.vehicles import PARAM_NAMES
+
+    cfg_boats = __import__("flowmo.config", fromlist=["x"]).default_config()["sim"]["boats"]["twin"]
+    params = np.array([[NOMINAL.get(k, np.mean(cfg_boats[k])) for k in PARAM_NAMES]])
+    rng = rng_for(3, "estimate")
+    flow = make_flow("uniform", rng)
+    true = flow.velocity(np.array([[5.0, 5.0]]))[0]
+    dyn = Dynamics(["twin"], params, [flow], 0.1, 2)
+    ctrl = LOSController("estimator_los", ["twin"], 0.1)
+    state = np.zeros((1, STATE_DIM))
+    state[0, :3] = (1.0, 5.0, 0.0)
+    for _ in range(70):  # toward a far goal at full surge (7 s, still inside the workspace)
+        state = dyn.step(state, ctrl.act(state[:, :3], np.array([[1.0, 5.0]]), np.array([[40.0, 5.0]])))
+    assert 0.5 < state[0, 0] < 9.5 and 0.5 < state[0, 1] < 9.5, "the check needs the boat clear of the walls"
+    est = ctrl.current[0]
+    # direction right; magnitude within a factor 2 (measured 0.40 against 0.23 m/s): the boat heads off its
+    # course against the current and so also slips sideways through the water, which the estimate, taking
+    # sway through water as small, counts as current
+    assert est @ true / (np.linalg.norm(est) * np.linalg.norm(true)) > 0.95, (est, true)
+    assert 0.5 < np.linalg.norm(est) / np.linalg.norm(true) < 2.0, (est, true)
+
+
 def test_runs_are_deterministic_and_oracle_needs_the_flow():
     rng = rng_for(5, "det")
     insts = [sample_task("square", rng) for _ in range(3)]
@@ -106,10 +145,14 @@ def _floor_episodes(boat, per_cell):
     return grid_episodes(default_config(), boat, TASKS, FLOOR_FLOWS, per_cell)[:3]
 
 
-#: Successes of each LOS controller on ``_floor_episodes(boat, 4)`` (48 episodes per boat), pinned a few below
-#: what they reach (measured: twin PID 38, No-Flow 42, Estimator 42, Oracle 46; triangle 48 for all four).
-LOS_FLOORS = {"twin": {"pid_los": 35, "noflow_los": 39, "estimator_los": 39, "oracle_los": 43},
-              "triangle": dict.fromkeys(LOS_METHODS, 46)}
+#: Successes of each LOS controller on ``_floor_episodes(boat, 4)`` (48 episodes per boat, in three strong
+#: families), pinned a few below what they reach (measured: twin PID 36, No-Flow 17, Estimator 44, Oracle 45;
+#: triangle PID 47, the others 48).  The calibrated world's pattern (paper/PROTOCOL.md section 15) is pinned
+#: too: on the twin, No-Flow LOS, which ignores transport, fails most of these episodes (at most
+#: ``NOFLOW_TWIN_CEILING``) and the controllers that correct drift beat it; the triangle never needs to.
+LOS_FLOORS = {"twin": {"pid_los": 33, "noflow_los": 14, "estimator_los": 41, "oracle_los": 42},
+              "triangle": {"pid_los": 45, "noflow_los": 46, "estimator_los": 46, "oracle_los": 46}}
+NOFLOW_TWIN_CEILING = 22
 
 
 @pytest.mark.parametrize("boat", BOATS)
@@ -119,8 +162,13 @@ def test_los_controllers_reach_their_pinned_floor_and_the_oracle_beats_no_flow(b
     for m, floor in LOS_FLOORS[boat].items():
         assert success[m].sum() >= floor, f"{m} on the {boat}: {success[m].sum()}/{len(insts)} < floor {floor}"
         per_task = success[m].reshape(len(TASKS), -1).sum(1)
-        assert per_task.min() >= 1, f"{m} on the {boat} fails every episode of a task: {per_task}"
+        if (boat, m) != ("twin", "noflow_los"):  # that one may fail a whole task in strong flow
+            assert per_task.min() >= 1, f"{m} on the {boat} fails every episode of a task: {per_task}"
     assert success["oracle_los"].sum() >= success["noflow_los"].sum(), "knowing the flow never hurts here"
+    if boat == "twin":
+        n = {m: int(s.sum()) for m, s in success.items()}
+        assert n["noflow_los"] <= NOFLOW_TWIN_CEILING, f"No-Flow LOS no longer fails under flow: {n}"
+        assert n["noflow_los"] < n["pid_los"] < n["estimator_los"], f"the paper's order is lost: {n}"
 
 
 #: Successes of the shared planner with the true simulator as its model (64 x 30 x 3, replanning every 5

@@ -5,25 +5,37 @@ share one guidance law: on the active segment from ``a`` (previous goal or
 start) to the goal ``b`` with path angle alpha and cross-track error e, the
 desired course is chi_d = alpha - atan((e + kappa e_int) / Delta) (lookahead
 Delta = 1 m); within Delta of the goal, or once past the point Delta
-before it along the segment, the boat aims straight at it.  The
-surge command falls off within 1.5 m of every goal (the twin overshoots
-corners at full speed); a PD (PID) heading law
-gives the yaw command.  The twin boat turns by differential thrust and can
-only correct drift by crabbing (heading off its course); the triangle
+before it along the segment, the boat aims straight at it.  The surge
+command is proportional to the distance to the goal within the boat's
+slow-down radius (the twin, which overshoots waypoints it meets at speed
+because it can neither brake sideways nor turn on the spot, slows over 8 m;
+the triangle over 1.5 m), so near a goal a current the command cannot
+overcome holds the boat off it (a P law's steady-state error).  A PD (PID)
+heading law gives the yaw command.  The twin boat turns by differential
+thrust and can only correct drift by heading off its course; the triangle
 allocates [surge, sway, yaw] through B^-1 and can push sideways.
 
 * ``noflow_los``: heading = course, no drift term, no integral action: it
   ignores ambient transport.
-* ``pid_los``: integral LOS (kappa > 0 on the cross-track error) and PID
-  heading control: drift is corrected by feedback only.
-* ``estimator_los``: a current estimate from the recent pose history (the
-  low-passed ground velocity across the heading, after Belleter et al.'s
-  observer with sway through water taken as small) compensates: crab angle
-  for the twin, a sideways force for the triangle.
+* ``pid_los``: integral LOS (kappa > 0 on the cross-track error), PID
+  heading control, and integral action on the surge command (the distance
+  to the goal integrated while the boat is not closing on it, leaking away
+  while it is): drift is corrected by feedback only.
+* ``estimator_los``: a current estimate from the recent pose history, after
+  Belleter et al.'s observer: the low-passed ground velocity (differenced
+  poses) minus the water-relative surge velocity of a nominal surge model
+  driven by the boat's own commands (sway through water taken as small).
+  It is compensated in guidance by the velocity triangle: the twin heads
+  and thrusts along the water-relative velocity that, added to the current,
+  gives the desired ground velocity along the course; the triangle keeps its
+  heading on the course, adds the along-course part to its surge and pushes
+  sideways against the rest.
 * ``oracle_los``: the same compensation with the simulator's true local
   flow at the vehicle: a privileged diagnostic.
 
-Velocities and yaw rate are estimated by differencing successive poses.
+Velocities and yaw rate are estimated by differencing successive poses.  The
+gains were calibrated against the paper's LOS block (``paper/PROTOCOL.md``
+section 15, ``benchmarks/calibrate_los.py``).
 """
 
 from __future__ import annotations
@@ -31,20 +43,42 @@ from __future__ import annotations
 import numpy as np
 
 from flowmo.names import LOS_METHODS
+from flowmo.plan.tasks import GOAL_RADIUS
 from flowmo.sim.vehicles import MORPHOLOGIES
 
 LOOKAHEAD = 1.0
-SLOW_RADIUS = 1.5
+SLOW_RADIUS = {"twin": 8.0, "triangle": 1.5}  # surge falls off in proportion to the goal distance within it [m]
+MIN_SPEED = 0.15  # smallest surge command short of a goal
 KP, KD, KI = 1.5, 0.8, 0.05  # heading law (KI for pid_los only)
-KAPPA = 0.1  # integral LOS gain (pid_los)
+KAPPA = 0.05  # integral LOS gain (pid_los)
 INTEGRATE_BELOW = 0.3  # pid_los integrates the heading error only when it is this small [rad] (anti-windup)
-K_SWAY = 2.0  # triangle sideways-force gain per m/s of estimated current
-EMA = 0.2  # smoothing of the current estimate per step
+KI_SURGE = 0.6  # pid_los: surge integral gain [1/(m s)] on the goal distance while not closing on the goal
+CLOSING = 0.05  # ... "closing": the distance falls faster than this [m/s]
+SURGE_LEAK = 6.0  # ... while closing, the surge integral leaks away with this time constant [s]
+K_SWAY = 2.0  # triangle sideways-force gain per m/s of current across the heading
+EMA = 0.1  # smoothing of the current estimate per step
+#: Nominal surge model of the estimator and of the compensation (the centres of the default profile's
+#: parameter ranges): m du/dt = F_N k c - X_u u - X_uu u|u|, with k the forward force per unit command
+#: in units of one thruster's thrust (twin 2 aft thrusters; triangle 1.8, the allocation's surge gain).
+NOMINAL = {"mass": 11.0, "X_u": 3.0, "X_uu": 4.5, "thrust": 3.25}
+FORWARD_GAIN = {"twin": 2.0, "triangle": 1.8}
 _BINV = np.linalg.inv(MORPHOLOGIES["triangle"].B)
 
 
 def _wrap(a):
     return np.angle(np.exp(1j * a))
+
+
+def nominal_speed(command, k):
+    """Steady surge speed [m/s] of the nominal boat at forward ``command`` (forward force gain ``k``)."""
+    a, b, f = NOMINAL["X_uu"], NOMINAL["X_u"], NOMINAL["thrust"] * k * np.maximum(command, 0.0)
+    return (-b + np.sqrt(b * b + 4 * a * f)) / (2 * a)
+
+
+def nominal_command(speed, k):
+    """The forward command that holds the nominal boat at surge ``speed`` (the inverse of nominal_speed)."""
+    u = np.maximum(speed, 0.0)
+    return (NOMINAL["X_u"] * u + NOMINAL["X_uu"] * u * u) / (NOMINAL["thrust"] * k)
 
 
 class LOSController:
@@ -55,70 +89,94 @@ class LOSController:
             raise ValueError(f"unknown LOS method {method!r}; expected one of {LOS_METHODS}")
         self.method = method
         self.twin = np.array([b == "twin" for b in boats])
+        self.slow = np.array([SLOW_RADIUS[b] for b in boats])
+        self.k = np.array([FORWARD_GAIN[b] for b in boats])
         self.dt = float(dt)
         n = len(boats)
         self.prev = None
         self.v_ground = np.zeros((n, 2))
         self.r_est = np.zeros(n)
         self.current = np.zeros((n, 2))
+        self.u_model = np.zeros(n)  # nominal surge speed through water under the commands given
+        self.fwd = np.zeros(n)  # last forward command
         self.e_int = np.zeros(n)
         self.psi_int = np.zeros(n)
+        self.surge_int = np.zeros(n)
+        self.last_dist = None
         self.last_goal = None
 
     def _estimate(self, pose):
+        """Ground velocity, yaw rate and the current estimate from successive poses."""
         if self.prev is not None:
             v = (pose[:, :2] - self.prev[:, :2]) / self.dt
             self.v_ground = 0.5 * self.v_ground + 0.5 * v
             self.r_est = _wrap(pose[:, 2] - self.prev[:, 2]) / self.dt
         self.prev = pose.copy()
+        u = self.u_model
+        force = NOMINAL["thrust"] * self.k * self.fwd
+        self.u_model = u + self.dt * (force - NOMINAL["X_u"] * u - NOMINAL["X_uu"] * u * np.abs(u)) / NOMINAL["mass"]
         h = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], -1)
-        lateral = self.v_ground - (self.v_ground * h).sum(-1, keepdims=True) * h
-        self.current = (1 - EMA) * self.current + EMA * lateral
+        residual = self.v_ground - self.u_model[:, None] * h  # ground velocity minus water-relative velocity
+        self.current = (1 - EMA) * self.current + EMA * residual
 
     def act(self, pose: np.ndarray, segment_start: np.ndarray, goal: np.ndarray, flow: np.ndarray | None = None):
         """Commands (n, 3) from true poses (n, 3) and the active segments (``flow``: oracle_los only)."""
         if self.method == "oracle_los" and flow is None:
             raise ValueError("oracle_los needs the true local flow")
-        self._estimate(pose)
+        if self.method == "estimator_los":
+            self._estimate(pose)
+        else:  # the others need only the yaw rate
+            self.r_est = np.zeros(len(pose)) if self.prev is None else _wrap(pose[:, 2] - self.prev[:, 2]) / self.dt
+            self.prev = pose.copy()
         x, y, psi = pose[:, 0], pose[:, 1], pose[:, 2]
         d_vec = goal - pose[:, :2]
         dist = np.linalg.norm(d_vec, axis=1)
         seg = goal - segment_start
         alpha = np.arctan2(seg[:, 1], seg[:, 0])
         e = -(x - segment_start[:, 0]) * np.sin(alpha) + (y - segment_start[:, 1]) * np.cos(alpha)
-        kappa = KAPPA if self.method == "pid_los" else 0.0
-        if kappa:
-            new_segment = np.zeros(len(e), dtype=bool) if self.last_goal is None else np.any(
-                goal != self.last_goal, axis=1)
+        new_segment = np.ones(len(e), dtype=bool) if self.last_goal is None else np.any(goal != self.last_goal, axis=1)
+        self.last_goal = goal.copy()
+        pid = self.method == "pid_los"
+        if pid:
             self.e_int = np.where(new_segment, 0.0, np.clip(self.e_int + e * self.dt, -3.0, 3.0))
             self.psi_int = np.where(new_segment, 0.0, self.psi_int)
-            self.last_goal = goal.copy()
-        chi = alpha - np.arctan((e + kappa * self.e_int) / LOOKAHEAD)
+        chi = alpha - np.arctan((e + (KAPPA * self.e_int if pid else 0.0)) / LOOKAHEAD)
         # aim straight at the goal near it, or once past it along the segment (LOS on the infinite line
         # would carry the boat on beyond the goal)
         along = (x - segment_start[:, 0]) * np.cos(alpha) + (y - segment_start[:, 1]) * np.sin(alpha)
         direct = (dist < LOOKAHEAD) | (along > np.linalg.norm(seg, axis=1) - LOOKAHEAD)
         chi = np.where(direct, np.arctan2(d_vec[:, 1], d_vec[:, 0]), chi)
-        speed = np.clip(dist / SLOW_RADIUS, 0.15, 1.0)
+        speed = np.clip(dist / self.slow, MIN_SPEED, 1.0)
+        if pid:  # integral action on the surge: push on while the boat is held off the goal
+            closing = self.last_dist is not None
+            closing = (self.last_dist - dist) / self.dt > CLOSING if closing else np.zeros(len(e), dtype=bool)
+            held_off = (dist < self.slow) & (dist > GOAL_RADIUS)
+            grow = self.surge_int + KI_SURGE * np.where(held_off, dist, 0.0) * self.dt
+            self.surge_int = np.where(closing | ~held_off, self.surge_int * (1 - self.dt / SURGE_LEAK), np.clip(grow, 0.0, 0.8))
+            self.surge_int = np.where(new_segment | (dist < GOAL_RADIUS), 0.0, self.surge_int)
+            speed = np.minimum(speed + self.surge_int, 1.0)
+        self.last_dist = dist
 
         drift = {"estimator_los": self.current, "oracle_los": flow}.get(self.method)
         psi_d = chi
-        if drift is not None:
-            # twin: crab into the cross-course component of the current
-            cross = -drift[:, 0] * np.sin(chi) + drift[:, 1] * np.cos(chi)
-            crab = np.arcsin(np.clip(cross / np.maximum(0.6 * speed, 0.2), -0.8, 0.8))
-            psi_d = np.where(self.twin, chi - crab, chi)
+        sway = np.zeros(len(e))
+        if drift is not None:  # the velocity triangle: water-relative velocity = desired ground velocity - current
+            course = np.stack([np.cos(chi), np.sin(chi)], -1)
+            v_water = nominal_speed(speed, self.k)[:, None] * course - drift
+            psi_d = np.where(self.twin, np.arctan2(v_water[:, 1], v_water[:, 0]), chi)
+            along_heading = (v_water * np.stack([np.cos(psi_d), np.sin(psi_d)], -1)).sum(-1)
+            speed = np.clip(nominal_command(along_heading, self.k), 0.0, 1.0)
+            # triangle: push against the current's component across the heading
+            sway = -K_SWAY * (-drift[:, 0] * np.sin(psi) + drift[:, 1] * np.cos(psi))
         e_psi = _wrap(psi_d - psi)
-        if self.method == "pid_los":
+        if pid:
             small = np.abs(e_psi) < INTEGRATE_BELOW
             self.psi_int = np.clip(self.psi_int + np.where(small, e_psi, 0.0) * self.dt, -2.0, 2.0)
-        turn = np.clip(KP * e_psi - KD * self.r_est + (KI * self.psi_int if self.method == "pid_los" else 0.0), -1, 1)
+        turn = np.clip(KP * e_psi - KD * self.r_est + (KI * self.psi_int if pid else 0.0), -1, 1)
         fwd = speed * np.maximum(np.cos(e_psi), 0.0)
+        self.fwd = fwd
 
         twin_cmd = np.stack([fwd - turn, fwd + turn, np.zeros_like(fwd)], -1)
-        sway = np.zeros_like(fwd)
-        if drift is not None:  # triangle: push against the current's component across the heading
-            sway = -K_SWAY * (-drift[:, 0] * np.sin(psi) + drift[:, 1] * np.cos(psi))
         wrench = np.stack([1.8 * fwd, sway, 0.5 * turn], -1)
         tri_cmd = wrench @ _BINV.T
         tri_cmd = tri_cmd / np.maximum(1.0, np.abs(tri_cmd).max(axis=1, keepdims=True))
