@@ -20,25 +20,9 @@ import numpy as np
 from flowmo.config import REPO_ROOT, load
 from flowmo.io import write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, TASKS
+from flowmo.plan.calibration import CALIBRATION_COLUMNS, PAPER_LOS, calibration_rows, flow_strength
 from flowmo.plan.cell import grid_episodes
 from flowmo.plan.runner import run_los
-from flowmo.sim import top_speed
-from flowmo.stats import wilson
-
-#: The paper's LOS block of Table 1: success %, final distance, energy, steps, per boat.
-PAPER = {
-    ("pid_los", "twin"): (85.4, 0.699, 210.5, 300.6), ("noflow_los", "twin"): (51.1, 1.117, 120.0, 194.9),
-    ("estimator_los", "twin"): (91.2, 0.626, 198.7, 298.5), ("oracle_los", "twin"): (50.7, 1.128, 131.2, 201.1),
-    ("pid_los", "triangle"): (100.0, 0.498, 162.4, 320.8), ("noflow_los", "triangle"): (100.0, 0.499, 144.3, 289.7),
-    ("estimator_los", "triangle"): (100.0, 0.505, 149.3, 286.1),
-    ("oracle_los", "triangle"): (100.0, 0.513, 141.6, 288.8),
-}
-STRENGTH_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, np.inf)
-
-
-def flow_strength(boat, params, flows):
-    """Each episode's flow strength: the flow's peak speed over the workspace over the boat's top speed."""
-    return np.array([f.peak_speed() for f in flows]) / top_speed(boat, params)
 
 
 def main():
@@ -51,11 +35,6 @@ def main():
     dt, sub = cfg["sim"]["dt"], cfg["sim"]["substeps"]
     rows, t0 = [], time.perf_counter()
 
-    def add(boat, method, group, value, ok, extra=("", "", "")):
-        lo, hi = wilson(ok.sum(), ok.size)
-        rows.append([boat, method, group, value, ok.size, int(ok.sum()), f"{100 * ok.mean():.2f}",
-                     f"{100 * lo:.2f}", f"{100 * hi:.2f}", *extra])
-
     for boat in BOATS:
         insts, params, flows, task_of, flow_of = grid_episodes(cfg, boat, TASKS, FLOW_FAMILIES, args.episodes)
         strength = flow_strength(boat, params, flows)
@@ -65,30 +44,18 @@ def main():
               f"{'energy':>7s} {'paper':>6s}   {'steps':>6s} {'paper':>6s}")
         for m in LOS_METHODS:
             res = run_los(m, [boat] * len(insts), params, flows, insts, dt, sub)
-            ok = res["success"].astype(bool)
-            dist = res["final_distance"].mean()
-            energy = res["energy"][ok].mean() if ok.any() else np.nan
-            steps = res["steps"][ok].mean() if ok.any() else np.nan
-            lo, hi = wilson(ok.sum(), ok.size)
-            ps, pd, pe, pt = PAPER[(m, boat)]
-            print(f"  {LABELS[m]:24s} {100 * ok.mean():6.1f} [{100 * lo:5.1f}, {100 * hi:5.1f}]     {ps:6.1f}   "
-                  f"{dist:6.3f} {pd:6.3f}   {energy:7.1f} {pe:6.1f}   {steps:6.1f} {pt:6.1f}")
-            add(boat, m, "all", "all", ok, (f"{dist:.4f}", f"{energy:.3f}", f"{steps:.2f}"))
-            for task in TASKS:
-                add(boat, m, "task", task, ok[task_of == task])
-            for flow in FLOW_FAMILIES:
-                add(boat, m, "flow", flow, ok[flow_of == flow])
-            bins = np.digitize(strength, STRENGTH_BINS[1:-1])
-            for b in range(len(STRENGTH_BINS) - 1):
-                if (bins == b).any():
-                    add(boat, m, "strength", f"{STRENGTH_BINS[b]:.1f}-{STRENGTH_BINS[b + 1]:.1f}", ok[bins == b])
-            per_task = " ".join(f"{t} {100 * ok[task_of == t].mean():.0f}" for t in TASKS)
-            per_bin = " ".join(f"{STRENGTH_BINS[b]:.1f}+: {100 * ok[bins == b].mean():.0f} ({(bins == b).sum()})"
-                               for b in range(len(STRENGTH_BINS) - 1) if (bins == b).any())
-            print(f"    per task: {per_task}\n    per strength bin (episodes): {per_bin}")
-    write_csv(REPO_ROOT / args.out if not args.out.startswith("/") else args.out,
-              ("boat", "method", "group", "value", "episodes", "successes", "success_pct", "lo_pct", "hi_pct",
-               "final_distance", "energy", "steps"), rows)
+            got = calibration_rows(boat, m, res["success"], res["final_distance"], res["energy"],
+                                   res["steps"].astype(np.float64), task_of, flow_of, strength)
+            rows += got
+            head = got[0]
+            ps, pd, pe, pt = PAPER_LOS[(m, boat)]
+            print(f"  {LABELS[m]:24s} {float(head[6]):6.1f} [{float(head[7]):5.1f}, {float(head[8]):5.1f}]     "
+                  f"{ps:6.1f}   {float(head[9]):6.3f} {pd:6.3f}   {head[10] or 'nan':>7s} {pe:6.1f}   "
+                  f"{head[11] or 'nan':>6s} {pt:6.1f}")
+            for group in ("task", "strength"):
+                cells = " ".join(f"{r[3]} {float(r[6]):.0f} ({r[4]})" for r in got if r[2] == group)
+                print(f"    per {group}: {cells}")
+    write_csv(REPO_ROOT / args.out if not args.out.startswith("/") else args.out, CALIBRATION_COLUMNS, rows)
     print(f"\n{len(rows)} rows -> {args.out} in {time.perf_counter() - t0:.0f} s")
 
 

@@ -1,8 +1,11 @@
 """Planning tasks, the task tracker and the LOS reference controllers (flowmo.plan)."""
 
+import csv
+
 import numpy as np
 import pytest
 
+from flowmo.config import default_config
 from flowmo.plan.los import LOS_METHODS, LOSController
 from flowmo.plan.runner import run_los
 from flowmo.plan.tasks import GOAL_RADIUS, HOLD_STEPS, INSIDE, TASKS, TaskInstance, Tracker, sample_task
@@ -66,7 +69,6 @@ def test_every_los_controller_reaches_a_goal_without_flow(method, boat):
 
 def test_nominal_surge_model_is_the_centre_of_the_default_boats_and_inverts():
     """The estimator's and the compensation's nominal boat is the default profile's (one fact, one place)."""
-    from flowmo.config import default_config
     from flowmo.plan.los import NOMINAL, nominal_command, nominal_speed
 
     boats = default_config()["sim"]["boats"]
@@ -83,7 +85,7 @@ def test_current_estimate_converges_to_a_uniform_current_on_the_nominal_boat():
     from flowmo.sim import STATE_DIM, Dynamics
     from flowmo.sim.vehicles import PARAM_NAMES
 
-    cfg_boats = __import__("flowmo.config", fromlist=["x"]).default_config()["sim"]["boats"]["twin"]
+    cfg_boats = default_config()["sim"]["boats"]["twin"]
     params = np.array([[NOMINAL.get(k, np.mean(cfg_boats[k])) for k in PARAM_NAMES]])
     rng = rng_for(3, "estimate")
     flow = make_flow("uniform", rng)
@@ -139,7 +141,6 @@ FLOOR_FLOWS = ("uniform", "vortex", "shear")
 def _floor_episodes(boat, per_cell):
     """A fixed small set: the default profile's first ``per_cell`` episodes of every task in three flow
     families (the grid's own paired episodes)."""
-    from flowmo.config import default_config
     from flowmo.plan.cell import grid_episodes
 
     return grid_episodes(default_config(), boat, TASKS, FLOOR_FLOWS, per_cell)[:3]
@@ -240,7 +241,6 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
 
 def _settings(**budget):
     """The default profile's planner settings with ``budget`` changed."""
-    from flowmo.config import default_config
     from flowmo.plan.cell import planner_settings
 
     return planner_settings({**default_config()["plan"]["planner"], **budget})[0]
@@ -378,7 +378,6 @@ def _cell_file(path, method, boat, task, flow, outcomes):
 
 
 def test_summary_holds_the_papers_quantities(tmp_path):
-    import csv
 
     from flowmo.plan.cell import PlanError, summarize
 
@@ -408,3 +407,48 @@ def test_summary_holds_the_papers_quantities(tmp_path):
         summarize(*files, tmp_path / "junk.csv", summary=tmp_path / "s2.csv")
     with pytest.raises(PlanError, match="appears twice"):
         summarize(*files, files[0], summary=tmp_path / "s3.csv")
+
+
+def test_los_calibration_from_the_grid_cells_counts_every_episode_once_and_bins_by_flow_strength(tmp_path):
+    """The calibration table and its figure from LOS cells: totals equal the cells', every episode lands in one
+    task, one family and one strength bin, intervals are Wilson's, and a planted strength rule comes back."""
+    from flowmo.figures.los_calibration import build
+    from flowmo.plan.calibration import STRENGTH_BINS, calibration_rows, flow_strength, write_los_calibration
+    from flowmo.plan.cell import PlanError, cell_episodes, write_cell
+    from flowmo.stats import wilson
+
+    cfg = default_config()
+    cfg["plan"]["episodes"] = 3
+    cells = []
+    for m in ("noflow_los", "oracle_los"):
+        for task in ("reach", "zigzag"):
+            for flow in ("uniform", "vortex"):
+                cell = tmp_path / m / f"{task}-{flow}.csv"
+                write_cell(cfg, m, "twin", task, flow, cell, tmp_path / m / f"{task}-{flow}.npz", log=lambda s: None)
+                cells.append(cell)
+    out = tmp_path / "calibration.csv"
+    write_los_calibration(*cells, cfg=cfg, calibration=out)
+    rows = list(csv.DictReader(open(out)))
+    for m in ("noflow_los", "oracle_los"):
+        mine = [r for r in rows if r["method"] == m]
+        whole = next(r for r in mine if r["group"] == "all")
+        k = sum(int(r["success"]) for c in cells if f"/{m}/" in str(c) for r in csv.DictReader(open(c)))
+        assert (int(whole["episodes"]), int(whole["successes"])) == (12, k)
+        lo, hi = wilson(k, 12)
+        assert (float(whole["lo_pct"]), float(whole["hi_pct"])) == (round(100 * lo, 2), round(100 * hi, 2))
+        for group in ("task", "flow", "strength"):
+            assert sum(int(r["episodes"]) for r in mine if r["group"] == group) == 12, group
+    # a planted rule: success exactly where the flow is weaker than 0.3 of the top speed
+    _, params, flows = cell_episodes(cfg, "twin", "reach", "vortex", 40)
+    strength = flow_strength("twin", params, flows)
+    n = len(flows)
+    got = calibration_rows("twin", "pid_los", strength < 0.3, np.ones(n), np.ones(n), np.ones(n),
+                           np.array(["reach"] * n), np.array(["vortex"] * n), strength)
+    by_bin = {r[3]: float(r[6]) for r in got if r[2] == "strength"}
+    assert all(v == (100.0 if float(b[:3]) < 0.3 else 0.0) for b, v in by_bin.items()), by_bin
+    assert len(by_bin) >= 3 and len(STRENGTH_BINS) - 1 >= len(by_bin)
+    build(out, tmp_path / "a.pdf", tmp_path / "a.png")
+    build(out, tmp_path / "b.pdf", tmp_path / "b.png")
+    assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
+    with pytest.raises(PlanError, match="do not cover"):
+        write_los_calibration(*cells[:-1], cfg=cfg, calibration=tmp_path / "short.csv")

@@ -88,7 +88,9 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     episodes = tmp_path / "episodes.yaml"
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)
-    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning
+    los_reports = {"los_calibration", "fig_los_calibration"}  # read the LOS cells only
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning \
+        | los_reports
     assert got["plan_cell_learned"] == got["plan_cell_los"] == 4 * cells_per_method
     wider = tmp_path / "wider.yaml"
     wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
@@ -138,7 +140,8 @@ def test_planning_grid_outputs(workdir):
 
 def test_tables_figures_numbers_and_claims(workdir):
 
-    names = ("prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture")
+    names = ("prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture",
+             "los_calibration")
     for name in names:
         assert (workdir / "figures" / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
         assert (workdir / "figures" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"

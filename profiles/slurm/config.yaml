@@ -54,12 +54,14 @@ set-resources:
 groups:
   plan_cell_los: los_cells
   plan_cell_learned: learned_cells
+  los_calibration: report
   tab_planning: report
   tab_ablation: report
   tab_probes: report
   tab_params: report
   fig_prediction_success: report
   fig_failure_by_flow: report
+  fig_los_calibration: report
   fig_qualitative_rollouts: report
   fig_experimental_setup: report
   fig_architecture: report

@@ -38,9 +38,9 @@ def job(stage):
 PLAN_CELL = "{method}/{boat}/{task}/{flow}"
 
 
-def plan_cells(pattern):
-    """``pattern`` (with {method}, {boat}, {task}, {flow}) for every cell of the configured grid."""
-    return expand(pattern, method=METHODS, boat=BOATS, task=config["plan"]["tasks"], flow=config["plan"]["flows"])
+def plan_cells(pattern, methods=METHODS):
+    """``pattern`` (with {method}, {boat}, {task}, {flow}) for every cell of the configured grid (of ``methods``)."""
+    return expand(pattern, method=methods, boat=BOATS, task=config["plan"]["tasks"], flow=config["plan"]["flows"])
 
 
 # ---- tables, figures, paper ---------------------------------------------------

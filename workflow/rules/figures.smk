@@ -115,6 +115,24 @@ rule fig_failure_by_flow:
         "> {log} 2>&1"
 
 
+rule fig_los_calibration:
+    input:
+        calibration="results/plan/los_calibration.csv",
+        module=figure_module("fig_los_calibration"),
+    output:
+        pdf=report("figures/los_calibration.pdf", caption="../report/los_calibration.rst", category="Figures"),
+        png="figures/los_calibration.png",
+    log:
+        "results/logs/figures/fig_los_calibration.log",
+    benchmark:
+        "results/benchmarks/figures/fig_los_calibration.tsv"
+    conda:
+        CONDA_ENV
+    shell:
+        "flowmo fig-los-calibration --in calibration={input.calibration} --out pdf={output.pdf} "
+        "--out png={output.png} > {log} 2>&1"
+
+
 rule fig_qualitative_rollouts:
     input:
         unpack(qualitative_inputs),

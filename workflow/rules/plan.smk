@@ -59,3 +59,20 @@ rule summarize_plan:
         CONDA_ENV
     shell:
         "flowmo summarize-plan {input} --out summary={output} > {log} 2>&1"
+
+
+rule los_calibration:
+    input:
+        plan_cells(f"results/plan/{PLAN_CELL}.csv", LOS_METHODS),
+    output:
+        "results/plan/los_calibration.csv",
+    log:
+        "results/logs/plan/los_calibration.log",
+    benchmark:
+        "results/benchmarks/plan/los_calibration.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=job("los_calibration"),
+    shell:
+        "flowmo los-calibration {input} --out calibration={output} > {log} 2>&1"

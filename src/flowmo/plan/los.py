@@ -148,11 +148,12 @@ class LOSController:
         chi = np.where(direct, np.arctan2(d_vec[:, 1], d_vec[:, 0]), chi)
         speed = np.clip(dist / self.slow, MIN_SPEED, 1.0)
         if pid:  # integral action on the surge: push on while the boat is held off the goal
-            closing = self.last_dist is not None
-            closing = (self.last_dist - dist) / self.dt > CLOSING if closing else np.zeros(len(e), dtype=bool)
+            closing = np.zeros(len(e), dtype=bool) if self.last_dist is None else \
+                (self.last_dist - dist) / self.dt > CLOSING
             held_off = (dist < self.slow) & (dist > GOAL_RADIUS)
             grow = self.surge_int + KI_SURGE * np.where(held_off, dist, 0.0) * self.dt
-            self.surge_int = np.where(closing | ~held_off, self.surge_int * (1 - self.dt / SURGE_LEAK), np.clip(grow, 0.0, 0.8))
+            leak = self.surge_int * (1 - self.dt / SURGE_LEAK)
+            self.surge_int = np.where(closing | ~held_off, leak, np.clip(grow, 0.0, 0.8))
             self.surge_int = np.where(new_segment | (dist < GOAL_RADIUS), 0.0, self.surge_int)
             speed = np.minimum(speed + self.surge_int, 1.0)
         self.last_dist = dist

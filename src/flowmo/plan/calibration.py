@@ -1,0 +1,100 @@
+"""The LOS half of Table 1 against the paper's: success with Wilson intervals, distance, energy, steps,
+per task, per flow family and against flow strength (``paper/PROTOCOL.md`` section 15).
+
+An episode's flow strength is the flow's peak speed over the workspace divided by the boat's still-water
+top speed.  ``calibration_rows`` reduces one controller's episodes on one boat to rows of
+``CALIBRATION_COLUMNS``; ``write_los_calibration`` does it for the grid's LOS cells (the workflow's
+``los_calibration`` stage, read by ``figures/los_calibration.pdf``), ``benchmarks/calibrate_los.py`` for
+episodes it runs itself at any count.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowmo.io import write_csv
+from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, TASKS
+from flowmo.plan.cell import PlanError, cell_episodes, read_cells
+from flowmo.sim import top_speed
+from flowmo.stats import wilson
+
+#: The paper's LOS block of Table 1: success %, final distance, energy, steps, per (controller, boat).
+PAPER_LOS = {
+    ("pid_los", "twin"): (85.4, 0.699, 210.5, 300.6), ("noflow_los", "twin"): (51.1, 1.117, 120.0, 194.9),
+    ("estimator_los", "twin"): (91.2, 0.626, 198.7, 298.5), ("oracle_los", "twin"): (50.7, 1.128, 131.2, 201.1),
+    ("pid_los", "triangle"): (100.0, 0.498, 162.4, 320.8), ("noflow_los", "triangle"): (100.0, 0.499, 144.3, 289.7),
+    ("estimator_los", "triangle"): (100.0, 0.505, 149.3, 286.1),
+    ("oracle_los", "triangle"): (100.0, 0.513, 141.6, 288.8),
+}
+#: Edges of the flow-strength bins (the last is open).
+STRENGTH_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, np.inf)
+CALIBRATION_COLUMNS = ("boat", "method", "group", "value", "episodes", "successes", "success_pct", "lo_pct",
+                       "hi_pct", "final_distance", "energy", "steps", "paper_success_pct", "paper_final_distance",
+                       "paper_energy", "paper_steps")
+
+
+def flow_strength(boat, params, flows) -> np.ndarray:
+    """Each episode's flow strength: the flow's peak speed over the workspace over the boat's top speed."""
+    return np.array([f.peak_speed() for f in flows]) / top_speed(boat, params)
+
+
+def strength_bin_label(b: int) -> str:
+    lo, hi = STRENGTH_BINS[b], STRENGTH_BINS[b + 1]
+    return f"{lo:.1f}+" if np.isinf(hi) else f"{lo:.1f}-{hi:.1f}"
+
+
+def calibration_rows(boat, method, success, final_distance, energy, steps, task_of, flow_of, strength):
+    """Rows (CALIBRATION_COLUMNS) for one controller on one boat from its per-episode arrays: the whole
+    block (with the paper's entry), then per task, per flow family and per flow-strength bin."""
+    ok = np.asarray(success, dtype=bool)
+
+    def row(group, value, sel, extra=("", "", "", "", "", "", "")):
+        k, n = int(ok[sel].sum()), int(sel.sum())
+        lo, hi = wilson(k, n)
+        return [boat, method, group, value, n, k, f"{100 * k / n:.2f}", f"{100 * lo:.2f}", f"{100 * hi:.2f}", *extra]
+
+    everything = np.ones(ok.size, dtype=bool)
+    paper = PAPER_LOS[(method, boat)]
+    means = (f"{np.mean(final_distance):.4f}", f"{np.mean(energy[ok]):.3f}" if ok.any() else "",
+             f"{np.mean(steps[ok]):.2f}" if ok.any() else "")
+    rows = [row("all", "all", everything, (*means, *map(str, paper)))]
+    rows += [row("task", t, task_of == t) for t in TASKS if (task_of == t).any()]
+    rows += [row("flow", f, flow_of == f) for f in FLOW_FAMILIES if (flow_of == f).any()]
+    bins = np.digitize(strength, STRENGTH_BINS[1:-1])
+    rows += [row("strength", strength_bin_label(b), bins == b) for b in range(len(STRENGTH_BINS) - 1)
+             if (bins == b).any()]
+    return rows
+
+
+def write_los_calibration(*cells, cfg, calibration) -> str:
+    """The grid's LOS cell CSVs (``cells``; learned cells among them are ignored) to ``calibration``."""
+    rows = [r for r in read_cells(cells) if r["method"] in LOS_METHODS]
+    if not rows:
+        raise PlanError("no LOS cells among the inputs")
+    episodes = {(r["method"], r["boat"], r["task"], r["flow"], int(r["episode"])): r for r in rows}
+    out = []
+    for boat in BOATS:
+        cells_here = sorted({(t, f) for (m, b, t, f, _) in episodes if b == boat},
+                            key=lambda c: (TASKS.index(c[0]), FLOW_FAMILIES.index(c[1])))
+        if not cells_here:
+            continue
+        strength, task_of, flow_of, keys = [], [], [], []
+        for task, flow in cells_here:  # the cells' own episodes, drawn again (cheap: no simulation)
+            _, params, flows = cell_episodes(cfg, boat, task, flow)
+            strength.append(flow_strength(boat, params, flows))
+            task_of += [task] * len(flows)
+            flow_of += [flow] * len(flows)
+            keys += [(task, flow, i) for i in range(len(flows))]
+        strength, task_of, flow_of = np.concatenate(strength), np.array(task_of), np.array(flow_of)
+        for method in LOS_METHODS:
+            got = [episodes.get((method, boat, *k)) for k in keys]
+            if all(g is None for g in got):
+                continue
+            if any(g is None for g in got):
+                raise PlanError(f"{method} on the {boat}: its LOS cells do not cover every episode of the grid")
+            out += calibration_rows(boat, method, np.array([int(g["success"]) for g in got]),
+                                    np.array([float(g["final_distance"]) for g in got]),
+                                    np.array([float(g["energy"]) for g in got]),
+                                    np.array([int(g["steps"]) for g in got], dtype=np.float64),
+                                    task_of, flow_of, strength)
+    return write_csv(calibration, CALIBRATION_COLUMNS, out)
