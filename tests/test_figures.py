@@ -258,13 +258,10 @@ def test_figure_command_refuses_bad_inputs(tmp_path):
     assert main(["fig-failure-by-flow", "--in", "summary", f"--out=pdf={tmp_path}/f.pdf"]) == 2
 
 
-def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys):
-    import shutil
-
+def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys, monkeypatch):
     from flowmo.cli import main
 
-    if shutil.which("latexmk"):
-        pytest.skip("latexmk is installed here; the workflow builds the PDF")
+    monkeypatch.setenv("PATH", str(tmp_path))  # a machine without TeX Live, wherever the test runs
     tex = REPO_ROOT / "paper/flowmo-wm.tex"
     assert main(["paper", "--in", f"tex={tex}", "--out", f"pdf={tmp_path / 'p.pdf'}"]) == 2
     assert "latexmk is not installed" in capsys.readouterr().err

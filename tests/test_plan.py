@@ -414,7 +414,7 @@ def test_los_calibration_from_the_grid_cells_counts_every_episode_once_and_bins_
     task, one family and one strength bin, intervals are Wilson's, and a planted strength rule comes back."""
     from flowmo.figures.los_calibration import build
     from flowmo.plan.calibration import STRENGTH_BINS, calibration_rows, flow_strength, write_los_calibration
-    from flowmo.plan.cell import PlanError, cell_episodes, write_cell
+    from flowmo.plan.cell import PlanError, cell_episodes, summarize, write_cell
     from flowmo.stats import wilson
 
     cfg = default_config()
@@ -427,7 +427,8 @@ def test_los_calibration_from_the_grid_cells_counts_every_episode_once_and_bins_
                 write_cell(cfg, m, "twin", task, flow, cell, tmp_path / m / f"{task}-{flow}.npz", log=lambda s: None)
                 cells.append(cell)
     out = tmp_path / "calibration.csv"
-    write_los_calibration(*cells, cfg=cfg, calibration=out)
+    summarize(*cells, summary=tmp_path / "summary.csv")
+    write_los_calibration(*cells, cfg=cfg, summary=tmp_path / "summary.csv", calibration=out)
     rows = list(csv.DictReader(open(out)))
     for m in ("noflow_los", "oracle_los"):
         mine = [r for r in rows if r["method"] == m]
@@ -451,4 +452,7 @@ def test_los_calibration_from_the_grid_cells_counts_every_episode_once_and_bins_
     build(out, tmp_path / "b.pdf", tmp_path / "b.png")
     assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
     with pytest.raises(PlanError, match="do not cover"):
-        write_los_calibration(*cells[:-1], cfg=cfg, calibration=tmp_path / "short.csv")
+        write_los_calibration(*cells[:-1], cfg=cfg, summary=tmp_path / "summary.csv", calibration=tmp_path / "x.csv")
+    summarize(*cells[:4], summary=tmp_path / "other.csv")  # a summary of other cells is refused
+    with pytest.raises(PlanError, match="not of these cells"):
+        write_los_calibration(*cells, cfg=cfg, summary=tmp_path / "other.csv", calibration=tmp_path / "y.csv")

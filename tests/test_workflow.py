@@ -16,6 +16,8 @@ def test_all_runs_on_the_test_profile(workdir):
     assert "Claims check: " in out, "a successful run prints the claims check's summary line"
     if not shutil.which("latexmk"):
         assert "latexmk is not installed: `all` skips the paper PDF" in out
+    else:  # with TeX Live, `all` builds the paper too (tests/test_paper.py reads it)
+        assert (workdir / "paper" / "flowmo-wm.pdf").read_bytes()[:4] == b"%PDF"
     for split in ("train", "test"):
         ds = load_dataset(workdir / "results" / "data" / split, expect={"split": split})
         assert ds.n_episodes == load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])["data"][f"{split}_episodes"]

@@ -61,9 +61,12 @@ rule summarize_plan:
         "flowmo summarize-plan {input} --out summary={output} > {log} 2>&1"
 
 
+# After the summary (its cross-check), not beside the cells: ready while the models train, a job with 320
+# inputs made the scheduler re-read their sizes continuously, taking one of the two cores.
 rule los_calibration:
     input:
-        plan_cells(f"results/plan/{PLAN_CELL}.csv", LOS_METHODS),
+        cells=plan_cells(f"results/plan/{PLAN_CELL}.csv", LOS_METHODS),
+        summary="results/plan/summary.csv",
     output:
         "results/plan/los_calibration.csv",
     log:
@@ -75,4 +78,4 @@ rule los_calibration:
     params:
         cfg=job("los_calibration"),
     shell:
-        "flowmo los-calibration {input} --out calibration={output} > {log} 2>&1"
+        "flowmo los-calibration {input.cells} --in summary={input.summary} --out calibration={output} > {log} 2>&1"

@@ -66,8 +66,13 @@ def calibration_rows(boat, method, success, final_distance, energy, steps, task_
     return rows
 
 
-def write_los_calibration(*cells, cfg, calibration) -> str:
-    """The grid's LOS cell CSVs (``cells``; learned cells among them are ignored) to ``calibration``."""
+def write_los_calibration(*cells, cfg, summary, calibration) -> str:
+    """The grid's LOS cell CSVs (``cells``; learned cells among them are ignored) to ``calibration``, each
+    controller's whole-block success checked against the grid's ``summary`` of the same cells.
+
+    (The workflow makes this after the summary: a job with the grid's 320 LOS cells as inputs that is ready
+    while the models train made Snakemake's scheduler re-read their sizes continuously, taking a core.)
+    """
     rows = [r for r in read_cells(cells) if r["method"] in LOS_METHODS]
     if not rows:
         raise PlanError("no LOS cells among the inputs")
@@ -97,4 +102,13 @@ def write_los_calibration(*cells, cfg, calibration) -> str:
                                     np.array([float(g["energy"]) for g in got]),
                                     np.array([int(g["steps"]) for g in got], dtype=np.float64),
                                     task_of, flow_of, strength)
+    import csv
+
+    with open(summary, newline="") as f:
+        grid = {(r["method"], r["boat"]): r["successes"] for r in csv.DictReader(f)
+                if r["task"] == "all" and r["flow"] == "all"}
+    for r in out:
+        if r[2] == "all" and grid.get((r[1], r[0])) != str(r[5]):
+            raise PlanError(f"{summary}: {r[1]} on the {r[0]} has {grid.get((r[1], r[0]))} successes there but "
+                            f"{r[5]} in its cells: the summary is not of these cells")
     return write_csv(calibration, CALIBRATION_COLUMNS, out)

@@ -105,29 +105,30 @@ class LOSController:
         self.last_dist = None
         self.last_goal = None
 
-    def _estimate(self, pose):
-        """Ground velocity, yaw rate and the current estimate from successive poses."""
+    def _differences(self, pose):
+        """Ground velocity (low-passed) and yaw rate from successive poses."""
         if self.prev is not None:
             v = (pose[:, :2] - self.prev[:, :2]) / self.dt
             self.v_ground = 0.5 * self.v_ground + 0.5 * v
             self.r_est = _wrap(pose[:, 2] - self.prev[:, 2]) / self.dt
         self.prev = pose.copy()
+
+    def _estimate_current(self, pose):
+        """The current estimate: ground velocity minus the nominal model's water-relative velocity, low-passed."""
         u = self.u_model
         force = NOMINAL["thrust"] * self.k * self.fwd
         self.u_model = u + self.dt * (force - NOMINAL["X_u"] * u - NOMINAL["X_uu"] * u * np.abs(u)) / NOMINAL["mass"]
         h = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], -1)
-        residual = self.v_ground - self.u_model[:, None] * h  # ground velocity minus water-relative velocity
+        residual = self.v_ground - self.u_model[:, None] * h
         self.current = (1 - EMA) * self.current + EMA * residual
 
     def act(self, pose: np.ndarray, segment_start: np.ndarray, goal: np.ndarray, flow: np.ndarray | None = None):
         """Commands (n, 3) from true poses (n, 3) and the active segments (``flow``: oracle_los only)."""
         if self.method == "oracle_los" and flow is None:
             raise ValueError("oracle_los needs the true local flow")
+        self._differences(pose)
         if self.method == "estimator_los":
-            self._estimate(pose)
-        else:  # the others need only the yaw rate
-            self.r_est = np.zeros(len(pose)) if self.prev is None else _wrap(pose[:, 2] - self.prev[:, 2]) / self.dt
-            self.prev = pose.copy()
+            self._estimate_current(pose)
         x, y, psi = pose[:, 0], pose[:, 1], pose[:, 2]
         d_vec = goal - pose[:, :2]
         dist = np.linalg.norm(d_vec, axis=1)

@@ -1,0 +1,78 @@
+"""The paper's PDF, built by the workflow from the test profile's results with Debian's TeX Live and read back.
+
+Like the SLURM test, it installs what it needs (``bash install.sh --paper``) where root and apt are present,
+and otherwise skips, saying why.
+"""
+
+import os
+import re
+import shutil
+import subprocess
+
+import pytest
+from conftest import TEST_PROFILE, snakemake
+
+from flowmo.config import REPO_ROOT
+
+SOURCE = REPO_ROOT / "paper" / "flowmo-wm.tex"
+PAGES = (9, 14)  # measured: 11 pages on the test profile's results
+OVERFULL_PT = 10.0
+
+
+def _tex_live():
+    if shutil.which("latexmk") and shutil.which("pdftotext"):
+        return
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        pytest.skip("TeX Live is not installed, and installing it needs apt as root (bash install.sh --paper)")
+    proc = subprocess.run(["bash", str(REPO_ROOT / "install.sh"), "--paper"], capture_output=True, text=True)
+    if proc.returncode != 0 or not shutil.which("latexmk"):
+        pytest.skip(f"bash install.sh --paper could not install TeX Live here: {proc.stderr[-600:]}")
+
+
+@pytest.fixture(scope="module")
+def paper(workdir):
+    """The test profile's run with its paper built (the workflow's own rule)."""
+    _tex_live()
+    snakemake(workdir, "paper/flowmo-wm.pdf", "--configfile", str(TEST_PROFILE))
+    log = (workdir / "paper" / "build" / "flowmo-wm.log").read_text(errors="replace")
+    text = subprocess.run(["pdftotext", "-layout", str(workdir / "paper" / "flowmo-wm.pdf"), "-"],
+                          capture_output=True, text=True, check=True).stdout
+    return workdir, log, text
+
+
+def test_the_paper_builds_without_errors_undefined_references_or_wide_overfull_boxes(paper):
+    workdir, log, _ = paper
+    assert (workdir / "paper" / "flowmo-wm.pdf").read_bytes()[:4] == b"%PDF"
+    errors = [line for line in log.splitlines() if line.startswith("!")]
+    assert not errors, errors
+    flat = log.replace("\n", "")  # TeX wraps its log at 79 characters
+    assert "undefined" not in flat.lower(), re.findall(r".{80}undefined.{40}", flat, flags=re.I)[:5]
+    wide = [float(w) for w in re.findall(r"Overfull \\hbox \((\d+(?:\.\d+)?)pt too wide", log)]
+    assert all(w <= OVERFULL_PT for w in wide), f"overfull boxes wider than {OVERFULL_PT} pt: {wide}"
+    info = subprocess.run(["pdfinfo", str(workdir / "paper" / "flowmo-wm.pdf")], capture_output=True, text=True,
+                          check=True).stdout
+    pages = int(re.search(r"^Pages:\s+(\d+)", info, flags=re.M).group(1))
+    assert PAGES[0] <= pages <= PAGES[1], pages
+
+
+def test_every_figure_is_embedded(paper):
+    _, log, _ = paper
+    flat = log.replace("\n", "")
+    figures = re.findall(r"\\includegraphics(?:\[[^]]*\])?\{([^}]+)\}", SOURCE.read_text())
+    assert figures
+    for fig in figures:
+        name = fig if fig.endswith(".pdf") else fig + ".pdf"
+        assert f"<./{name}>" in flat, f"{name} is not embedded in the PDF"
+
+
+def test_the_numbers_in_the_pdf_are_the_runs(paper):
+    """Every generated macro the text uses appears, with its value from this run, in the PDF's text."""
+    workdir, _, text = paper
+    numbers = (workdir / "paper" / "generated" / "numbers.tex").read_text()
+    values = dict(re.findall(r"\\newcommand\{\\([A-Za-z]+)\}\{(.*)\}$", numbers, flags=re.M))
+    body = SOURCE.read_text().split("\\begin{document}", 1)[1]
+    used = {m for m in re.findall(r"\\([A-Z][A-Za-z]+)", body) if m in values}
+    assert len(used) >= 10, used
+    flat = re.sub(r"\s+", "", text)
+    missing = {m: values[m] for m in used if values[m].replace("{,}", ",").replace(" ", "") not in flat}
+    assert not missing, f"macro values not found in the PDF's text: {missing}"
