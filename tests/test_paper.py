@@ -73,6 +73,10 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
     body = SOURCE.read_text().split("\\begin{document}", 1)[1]
     used = {m for m in re.findall(r"\\([A-Z][A-Za-z]+)", body) if m in values}
     assert len(used) >= 10, used
-    flat = re.sub(r"\s+", "", text)
-    missing = {m: values[m] for m in used if values[m].replace("{,}", ",").replace(" ", "") not in flat}
+    flat = re.sub(r"\s+", "", text).replace("\u2212", "-")  # math mode prints a minus sign
+
+    def printed(value):  # the macro's text as the PDF shows it
+        return value.replace("{,}", ",").replace("\\%", "%").replace(" ", "")
+
+    missing = {m: values[m] for m in used if printed(values[m]) not in flat}
     assert not missing, f"macro values not found in the PDF's text: {missing}"
