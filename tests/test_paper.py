@@ -34,7 +34,7 @@ def paper(workdir):
     """The test profile's run with its paper built (the workflow's own rule)."""
     _tex_live()
     snakemake(workdir, "paper/flowmo-wm.pdf", "--configfile", str(TEST_PROFILE))
-    log = (workdir / "paper" / "build" / "flowmo-wm.log").read_text(errors="replace")
+    log = (workdir / "results" / "logs" / "paper" / "latex.log").read_text(errors="replace")
     text = subprocess.run(["pdftotext", "-layout", str(workdir / "paper" / "flowmo-wm.pdf"), "-"],
                           capture_output=True, text=True, check=True).stdout
     return workdir, log, text
@@ -80,3 +80,12 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
 
     missing = {m: values[m] for m in used if printed(values[m]) not in flat}
     assert not missing, f"macro values not found in the PDF's text: {missing}"
+
+
+def test_the_paper_rebuilds_to_the_same_bytes_and_leaves_no_build_folder(paper, tmp_path):
+    from flowmo.paper import build_paper
+
+    workdir, _, _ = paper
+    build_paper(SOURCE, tmp_path / "again.pdf", root=workdir, latex_log=tmp_path / "latex.log")
+    assert (tmp_path / "again.pdf").read_bytes() == (workdir / "paper" / "flowmo-wm.pdf").read_bytes()
+    assert not list((workdir / "paper").glob(".build-*")), "the build folder is removed after a build"

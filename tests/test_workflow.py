@@ -1,5 +1,6 @@
 """End-to-end runs of the workflow on the test profile."""
 
+import shutil
 from pathlib import Path
 
 from conftest import REPO_MARK, TEST_PROFILE, snakemake
@@ -10,8 +11,6 @@ from flowmo.models import MODELS
 
 
 def test_all_runs_on_the_test_profile(workdir):
-    import shutil
-
     out = (workdir / "run.out").read_text()
     assert "Claims check: " in out, "a successful run prints the claims check's summary line"
     if not shutil.which("latexmk"):
@@ -54,11 +53,13 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     cells_per_method = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
     render = tmp_path / "render.yaml"
     render.write_text(base.replace("size: 24", "size: 32"))
-    # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims)
-    reports = {"paper_numbers", "claims"}
+    # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims, and
+    # with TeX Live the paper)
+    reports = {"paper_numbers", "claims"} | ({"paper"} if shutil.which("latexmk") else set())
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
         | reports
-    planning = {"summarize_plan", "tab_planning", "fig_failure_by_flow", "fig_prediction_success"} | reports
+    planning = {"summarize_plan", "los_calibration", "fig_los_calibration", "tab_planning", "fig_failure_by_flow",
+                "fig_prediction_success"} | reports
     got = planned(workdir, render)
     assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
         | planning, "images change: models retrain, learned cells replan, LOS cells stay"
@@ -90,9 +91,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     episodes = tmp_path / "episodes.yaml"
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)
-    los_reports = {"los_calibration", "fig_los_calibration"}  # read the LOS cells only
-    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning \
-        | los_reports
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning
     assert got["plan_cell_learned"] == got["plan_cell_los"] == 4 * cells_per_method
     wider = tmp_path / "wider.yaml"
     wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
@@ -167,8 +166,9 @@ def test_tables_figures_numbers_and_claims(workdir):
     assert REPO_ROOT not in module.parents
     text = module.read_bytes()
     module.write_bytes(text + b"\n# edited\n")
-    assert planned(workdir, TEST_PROFILE) == {"all": 1, "fig_failure_by_flow": 1}, \
-        "editing one figure's module rebuilds that figure only"
+    paper = {"paper": 1} if shutil.which("latexmk") else {}
+    assert planned(workdir, TEST_PROFILE) == {"all": 1, "fig_failure_by_flow": 1, **paper}, \
+        "editing one figure's module rebuilds that figure only (and the paper that shows it)"
     module.write_bytes(text)
     assert planned(workdir, TEST_PROFILE) == {}, "the same bytes again: nothing to do"
 

@@ -55,10 +55,11 @@ rule paper:
     output:
         "paper/flowmo-wm.pdf",
     log:
-        "results/logs/paper/paper.log",
+        main="results/logs/paper/paper.log",
+        latex="results/logs/paper/latex.log",
     benchmark:
         "results/benchmarks/paper/paper.tsv"
     conda:
         CONDA_ENV
     shell:
-        "flowmo paper --in tex={input.tex} --out pdf={output} > {log} 2>&1"
+        "flowmo paper --in tex={input.tex} --out pdf={output} --out latex_log={log.latex} > {log.main} 2>&1"

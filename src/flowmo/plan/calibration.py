@@ -10,6 +10,8 @@ episodes it runs itself at any count.
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 
 from flowmo.io import write_csv
@@ -102,8 +104,6 @@ def write_los_calibration(*cells, cfg, summary, calibration) -> str:
                                     np.array([float(g["energy"]) for g in got]),
                                     np.array([int(g["steps"]) for g in got], dtype=np.float64),
                                     task_of, flow_of, strength)
-    import csv
-
     with open(summary, newline="") as f:
         grid = {(r["method"], r["boat"]): r["successes"] for r in csv.DictReader(f)
                 if r["task"] == "all" and r["flow"] == "all"}
