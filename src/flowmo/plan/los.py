@@ -44,7 +44,7 @@ import numpy as np
 
 from flowmo.names import LOS_METHODS
 from flowmo.plan.tasks import GOAL_RADIUS
-from flowmo.sim.vehicles import MORPHOLOGIES
+from flowmo.sim.vehicles import MORPHOLOGIES, forward_force
 
 LOOKAHEAD = 1.0
 SLOW_RADIUS = {"twin": 8.0, "triangle": 1.5}  # surge falls off in proportion to the goal distance within it [m]
@@ -59,9 +59,10 @@ K_SWAY = 2.0  # triangle sideways-force gain per m/s of current across the headi
 EMA = 0.1  # smoothing of the current estimate per step
 #: Nominal surge model of the estimator and of the compensation (the centres of the default profile's
 #: parameter ranges): m du/dt = F_N k c - X_u u - X_uu u|u|, with k the forward force per unit command
-#: in units of one thruster's thrust (twin 2 aft thrusters; triangle 1.8, the allocation's surge gain).
+#: in units of one thruster's thrust (twin: its two aft thrusters; triangle: the allocation's surge gain).
 NOMINAL = {"mass": 11.0, "X_u": 3.0, "X_uu": 4.5, "thrust": 3.25}
-FORWARD_GAIN = {"twin": 2.0, "triangle": 1.8}
+TRIANGLE_SURGE, TRIANGLE_YAW = 1.8, 0.5  # the triangle's wrench [surge, sway, yaw] per unit command
+FORWARD_GAIN = {"twin": float(forward_force("twin", 1.0)), "triangle": TRIANGLE_SURGE}
 _BINV = np.linalg.inv(MORPHOLOGIES["triangle"].B)
 
 
@@ -179,7 +180,7 @@ class LOSController:
         self.fwd = fwd
 
         twin_cmd = np.stack([fwd - turn, fwd + turn, np.zeros_like(fwd)], -1)
-        wrench = np.stack([1.8 * fwd, sway, 0.5 * turn], -1)
+        wrench = np.stack([TRIANGLE_SURGE * fwd, sway, TRIANGLE_YAW * turn], -1)
         tri_cmd = wrench @ _BINV.T
         tri_cmd = tri_cmd / np.maximum(1.0, np.abs(tri_cmd).max(axis=1, keepdims=True))
         return np.clip(np.where(self.twin[:, None], twin_cmd, tri_cmd), -1.0, 1.0)
