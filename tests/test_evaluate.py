@@ -18,6 +18,7 @@ from flowmo.evaluate import (
     position_error,
 )
 from flowmo.probes import fit_probe, run_probes
+from flowmo.stats import boot_r2, episode_draws, percentile_interval, r2
 
 
 @pytest.fixture(scope="module")
@@ -72,11 +73,28 @@ def test_probes_recover_a_planted_signal_and_not_noise():
     x = rng.standard_normal((400, 30))
     y = x[:, :3] @ rng.standard_normal((3, 2)) + 0.05 * rng.standard_normal((400, 2))
     alphas = np.logspace(-2, 5, 15)
-    assert fit_probe(x[:200], y[:200], x[200:], y[200:], alphas) > 0.95
+
+    def score(target):
+        return r2(target[200:], fit_probe(x[:200], target[:200], x[200:], alphas))
+
+    assert score(y) > 0.95
     noise = rng.standard_normal((400, 2))
-    assert abs(fit_probe(x[:200], noise[:200], x[200:], noise[200:], alphas)) < 0.05
+    assert abs(score(noise)) < 0.05
     half = x[:, :1] + rng.standard_normal((400, 1))  # signal and noise of equal variance: R^2 = 1/2
-    assert 0.35 < fit_probe(x[:200], half[:200], x[200:], half[200:], alphas) < 0.65
+    assert 0.35 < score(half) < 0.65
+
+
+def test_r2_bootstrap_interval_covers_the_planted_value_and_matches_the_plain_r2():
+    rng = np.random.default_rng(1)
+    episodes = np.repeat(np.arange(60), 10)
+    y = rng.standard_normal((600, 2))
+    y_hat = y * np.sqrt(0.5) + rng.standard_normal((600, 2)) * 0.5  # R^2 = 1 - E(y - y_hat)^2 = about 0.66
+    w = episode_draws(episodes, 400, 0, "r2")
+    ones = boot_r2(y, y_hat, np.ones((1, 600)))
+    assert ones[0] == pytest.approx(r2(y, y_hat)) and r2(y, y_hat) == pytest.approx(
+        __import__("sklearn.metrics").metrics.r2_score(y, y_hat))
+    lo, hi = percentile_interval(boot_r2(y, y_hat, w))
+    assert lo < r2(y, y_hat) < hi and 0.55 < lo and hi < 0.77 and hi - lo > 0.02
 
 
 def test_evaluation_windows_come_from_the_test_split(cfg, setup):
@@ -89,9 +107,18 @@ def test_evaluation_windows_come_from_the_test_split(cfg, setup):
 
 def test_evaluation_is_deterministic(cfg, setup, tmp_path):
     data, models = setup
-    a = evaluate_model("lewm", cfg, models["lewm"], data["test"], tmp_path / "a.csv", log=lambda m: None)
-    b = evaluate_model("lewm", cfg, models["lewm"], data["test"], tmp_path / "b.csv", log=lambda m: None)
+    from flowmo.evaluate import read_errors
+
+    a = evaluate_model("lewm", cfg, models["lewm"], data["test"], tmp_path / "a.csv", tmp_path / "a.npz",
+                       log=lambda m: None)
+    b = evaluate_model("lewm", cfg, models["lewm"], data["test"], tmp_path / "b.csv", tmp_path / "b.npz",
+                       log=lambda m: None)
     assert a.read_bytes() == b.read_bytes()
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    err = read_errors(tmp_path / "a.npz", ["lewm"])  # the CSV's means are the windows' mean errors
+    means = {(r.split(",")[1], r.split(",")[2]): float(r.split(",")[3]) for r in a.read_text().splitlines()[1:]}
+    assert means[("20", "position")] == pytest.approx(err["lewm/position"][:, 19].mean(), abs=1e-6)
+    assert len(err["episode"]) == cfg["eval"]["windows"]
     rows = a.read_text().splitlines()
     assert rows[0] == "model,h,metric,mean,lo,hi" and len(rows) == 1 + 2 * cfg["windows"]["horizon"]
     for r in rows[1:]:
@@ -151,7 +178,8 @@ def test_context_ablation_on_planted_context_gives_the_known_errors(cfg, setup):
     windows = eval_windows(ds, cfg)
     batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
     target = batcher.batch(windows, (0,))["target"].double().numpy()  # (N, H+1, 4)
-    rows = context_ablation(_PlantedContext(target), _WindowIds(batcher, windows), windows, cfg, log=lambda m: None)
+    rows, errors = context_ablation(_PlantedContext(target), _WindowIds(batcher, windows), windows, cfg,
+                                    log=lambda m: None)
     got = {(r[0], r[1], r[2]): float(r[3]) for r in rows}
     perm = derangement(len(windows), cfg["seed"])
     expect = {"inferred": np.zeros(target.shape[:2]),
@@ -160,12 +188,13 @@ def test_context_ablation_on_planted_context_gives_the_known_errors(cfg, setup):
     for context, err in expect.items():
         for h in range(1, cfg["windows"]["horizon"] + 1):
             assert got[(context, h, "position")] == pytest.approx(err[:, h].mean(), abs=2e-6), (context, h)
+        np.testing.assert_allclose(errors[f"{context}/position"], err[:, 1:], atol=2e-5)  # window by window
     assert got[("inferred", 1, "heading")] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_a_perfect_predictor_scores_zero_at_every_horizon(cfg, setup):
     """The targets of horizon h are the states h steps after the window's time: the horizons line up."""
-    from flowmo.evaluate import metric_rows
+    from flowmo.evaluate import metric_rows, window_errors
     from flowmo.windows import WindowBatcher, pose_targets
 
     ds = load_dataset(setup[0]["test"])
@@ -174,11 +203,12 @@ def test_a_perfect_predictor_scores_zero_at_every_horizon(cfg, setup):
     target = WindowBatcher(ds, H, cfg["render"]["size"]).batch(windows, (0,))["target"].double().numpy()
     ep, t = windows[:, 0], windows[:, 1]
     perfect = pose_targets(ds["states"][ep[:, None], t[:, None] + np.arange(H + 1)])  # straight from the states
-    rows = metric_rows("perfect", perfect, target, ep, cfg, "perfect")
+    rows = metric_rows("perfect", window_errors("perfect", perfect, target), ep, cfg, "perfect")
     assert len(rows) == 2 * H and {r[1] for r in rows} == set(range(1, H + 1))
     assert all(float(r[3]) < 1e-5 for r in rows), [r for r in rows if float(r[3]) >= 1e-5][:3]
     late = pose_targets(ds["states"][ep[:, None], t[:, None] + np.arange(1, H + 2)])  # one step off
-    assert all(float(r[3]) > 0 for r in metric_rows("late", late, target, ep, cfg, "late") if r[2] == "position")
+    assert all(float(r[3]) > 0 for r in metric_rows("late", window_errors("late", late, target), ep, cfg,
+                                                                     "late") if r[2] == "position")
 
 
 def test_probe_targets_are_the_simulators_values(cfg, setup):
@@ -202,8 +232,9 @@ def test_probe_table(cfg, setup, tmp_path):
     c = copy.deepcopy(cfg)
     out = run_probes(c, data["test"], tmp_path / "probes.csv", log=lambda m: None, **models)
     rows = [r.split(",") for r in out.read_text().splitlines()]
-    assert rows[0] == ["model", "features", "target", "r2", "n_fit", "n_score"]
+    assert rows[0] == ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"]
+    assert all(float(r[4]) <= float(r[3]) <= float(r[5]) for r in rows[1:]), "R^2 inside its interval"
     feats = {(r[0], r[1]) for r in rows[1:]}
     assert feats == {("flowmo", "z"), ("flowmo", "c"), ("flowmo", "z+c"), ("lewm", "latent")}
     assert {r[2] for r in rows[1:]} == {"momentum", "local_flow", "drift"}
-    assert all(int(r[4]) + int(r[5]) == cfg["eval"]["windows"] for r in rows[1:])
+    assert all(int(r[6]) + int(r[7]) == cfg["eval"]["windows"] for r in rows[1:])

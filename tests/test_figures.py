@@ -1,4 +1,5 @@
-"""Tables, figures, paper numbers and the claims check on a small synthetic results set."""
+"""Tables and figures on a small synthetic results set (the claims check and the paper's numbers:
+tests/test_claims.py)."""
 
 import csv
 
@@ -40,10 +41,11 @@ def synthetic_results(root, flowmo_pos=(0.15, 0.34), shuffled=(0.56, 1.1), flowm
     abl = _write(root / "eval/ablation.csv", ["context", "h", "metric", "mean", "lo", "hi"],
                  [[c, h, "position", v[i], v[i] * 0.9, v[i] * 1.1] for c, v in abl_vals.items()
                   for i, h in enumerate((20, 60))])
-    probe_rows = [["flowmo", f, t, r2, 100, 100] for f in ("z", "c", "z+c")
+    probe_rows = [["flowmo", f, t, r2, r2 - 0.05, r2 + 0.05, 100, 100] for f in ("z", "c", "z+c")
                   for t, r2 in (("momentum", 0.667), ("local_flow", 0.01), ("drift", -0.02))]
-    probe_rows += [[m, "latent", "momentum", 0.5, 100, 100] for m in MODELS[1:]]
-    probes = _write(root / "eval/probes.csv", ["model", "features", "target", "r2", "n_fit", "n_score"], probe_rows)
+    probe_rows += [[m, "latent", "momentum", 0.5, 0.45, 0.55, 100, 100] for m in MODELS[1:]]
+    probes = _write(root / "eval/probes.csv", ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"],
+                    probe_rows)
     params = _write(root / "tables/params.csv", ["model", "label", "params", "paper_params", "rel_diff_pct"],
                     [["flowmo", "FlowMo-WM", 664220, 663964, 0.039], ["lewm", "LeWorldModel", 665040, 664612, 0.064],
                      ["rssm", "PlaNet/RSSM", 664728, 664644, 0.013], ["tdmpc2", "TD-MPC2", 667796, 667780, 0.002]])
@@ -161,89 +163,6 @@ def test_small_tables(results, tmp_path):
     assert rows[1][:2] == ["FlowMo-WM", "z"] and ["FlowMo-WM", "z+c", "0.667", "0.010", "-0.020"] in rows
     params_table.build(results["params"], tmp_path / "pa.tex", tmp_path / "pa.md")
     assert "664,220" in (tmp_path / "pa.md").read_text()
-
-
-def test_numbers_macros(results, tmp_path):
-    from flowmo.figures.numbers import write_numbers
-
-    inputs = {k: v for k, v in results.items() if k != "prediction"}
-    text = write_numbers(tmp_path / "numbers.tex", **inputs)
-    assert "\\newcommand{\\PosTwentyFlowmo}{0.150}" in text
-    assert "\\newcommand{\\PosTwentyClosestName}{TD-MPC2}" in text
-    assert "\\newcommand{\\PosSixtyClosestName}{PlaNet/RSSM}" in text
-    assert f"\\newcommand{{\\PosTwentyGain}}{{{100 * (1 - 0.15 / 0.22):.0f}}}" in text
-    assert "\\newcommand{\\AblationShuffledPosSixty}{1.100}" in text
-    assert "\\newcommand{\\ParamsFlowmo}{664{,}220}" in text
-    # every macro the paper source uses is defined
-    import re
-
-    used = set(re.findall(r"\\([A-Z][A-Za-z]+)", (REPO_ROOT / "paper/flowmo-wm.tex").read_text()))
-    defined = set(re.findall(r"\\newcommand\{\\([A-Za-z]+)\}", text))
-    generated = {u for u in used if u.startswith(("Pos", "Heading", "Ablation", "Probe", "Plan", "Params"))}
-    assert generated and generated <= defined, generated - defined
-
-
-def test_claims_check_flips_with_the_planted_data(tmp_path):
-    from flowmo.figures.claims import write_claims
-
-    def verdicts(root, **kw):
-        res = synthetic_results(root, **kw)
-        inputs = {k: v for k, v in res.items() if k != "prediction"}
-        line = write_claims(root / "claims.csv", root / "claims.md", **inputs)
-        return {r["id"]: r["holds"] for r in csv.DictReader(open(root / "claims.csv"))}, line
-
-    good, line = verdicts(tmp_path / "a")
-    assert all(v == "yes" for v in good.values()), good
-    assert line.startswith(f"Claims check: {len(good)}/{len(good)}")
-    for key in ("lowest_pos20", "gain_pos60", "shuffled_worst_pos60", "best_learned_planner_twin",
-                "twin_more_flow_sensitive", "params_matched", "momentum_decodable", "local_flow_near_zero"):
-        assert key in good
-    bad, _ = verdicts(tmp_path / "b", flowmo_pos=(0.3, 0.7), shuffled=(0.3, 0.7), flowmo_success=0.2)
-    assert bad["lowest_pos20"] == "no" and bad["lowest_pos60"] == "no" and bad["gain_pos20"] == "no"
-    assert bad["shuffled_worst_pos20"] == "no" and bad["shuffled_raises_pos60"] == "no"
-    assert bad["best_learned_planner_twin"] == "no" and bad["best_learned_planner"] == "no"
-    assert bad["params_matched"] == "yes" and bad["twin_more_flow_sensitive"] == "yes"
-
-
-#: For every claim of the claims check, a change of the planted values that must turn its verdict to "no".
-CLAIM_FLIPS = {
-    "lowest_pos20": lambda v: v.update({"pos@20:flowmo": 9.0}),
-    "lowest_pos60": lambda v: v.update({"pos@60:flowmo": 9.0}),
-    "lowest_heading60": lambda v: v.update({"heading@60:flowmo": 9.0}),
-    "gain_pos20": lambda v: v.update({"pos@20:gain_pct": -3.0}),
-    "gain_pos60": lambda v: v.update({"pos@60:gain_pct": -3.0}),
-    "zero_raises_pos20": lambda v: v.update({"ablation:zero:pos@20": v["ablation:inferred:pos@20"] - 0.01}),
-    "zero_raises_pos60": lambda v: v.update({"ablation:zero:pos@60": v["ablation:inferred:pos@60"] - 0.01}),
-    "shuffled_raises_pos20": lambda v: v.update({"ablation:shuffled:pos@20": v["ablation:inferred:pos@20"] - .01}),
-    "shuffled_raises_pos60": lambda v: v.update({"ablation:shuffled:pos@60": v["ablation:inferred:pos@60"] - .01}),
-    "shuffled_worst_pos20": lambda v: v.update({"ablation:shuffled:pos@20": v["ablation:zero:pos@20"] - 0.001}),
-    "shuffled_worst_pos60": lambda v: v.update({"ablation:shuffled:pos@60": v["ablation:zero:pos@60"] - 0.001}),
-    "momentum_decodable": lambda v: v.update({"probe:flowmo:z+c:momentum": 0.05}),
-    "local_flow_near_zero": lambda v: v.update({"probe:flowmo:z+c:local_flow": 0.5}),
-    "drift_near_zero": lambda v: v.update({"probe:flowmo:z+c:drift": 0.5}),
-    "best_learned_planner_twin": lambda v: v.update({"plan:flowmo:twin:success_pct": 0.0}),
-    "best_learned_planner_triangle": lambda v: v.update({"plan:flowmo:triangle:success_pct": 0.0}),
-    "best_learned_planner": lambda v: v.update({"plan:flowmo:success_pct": 0.0}),
-    "twin_more_flow_sensitive": lambda v: v.update({"plan:twin:flow_spread": v["plan:triangle:flow_spread"]}),
-    "params_matched": lambda v: v.update({"params:spread_pct": 1.5}),
-}
-
-
-def test_every_claim_verdict_flips_on_planted_values(tmp_path):
-    import copy
-
-    from flowmo.figures.claims import check
-    from flowmo.figures.numbers import collect
-
-    res = synthetic_results(tmp_path)
-    good = collect(**{k: v for k, v in res.items() if k != "prediction"})
-    verdicts = {r["id"]: r["holds"] for r in check(good)}
-    assert set(verdicts) == set(CLAIM_FLIPS), "every claim has a planted flip (and no flip names a lost claim)"
-    assert all(v == "yes" for v in verdicts.values()), verdicts
-    for cid, flip in CLAIM_FLIPS.items():
-        v = copy.deepcopy(good)
-        flip(v)
-        assert {r["id"]: r["holds"] for r in check(v)}[cid] == "no", f"{cid} does not turn to no on planted data"
 
 
 def test_figure_command_refuses_bad_inputs(tmp_path):

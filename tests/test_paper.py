@@ -74,12 +74,17 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
     used = {m for m in re.findall(r"\\([A-Z][A-Za-z]+)", body) if m in values}
     assert len(used) >= 10, used
     flat = re.sub(r"\s+", "", text).replace("\u2212", "-")  # math mode prints a minus sign
+    joined = re.sub(r"\s+", "", re.sub(r"-\n", "", text)).replace("\u2212", "-")  # words TeX hyphenated, whole
 
     def printed(value):  # the macro's text as the PDF shows it
-        return value.replace("{,}", ",").replace("\\%", "%").replace(" ", "")
+        return value.replace("{,}", ",").replace("\\%", "%").replace("$", "").replace(" ", "")
 
-    missing = {m: values[m] for m in used if printed(values[m]) not in flat}
+    plain = {m for m in used if "\\" not in printed(values[m])}  # numbers, words, the prose macros' sentences
+    assert {"GainSentence", "HeadingTrend", "HighestSuccess", "TrainEpisodes", "TrainDevice"} <= plain
+    missing = {m: values[m] for m in plain if printed(values[m]) not in flat and printed(values[m]) not in joined}
     assert not missing, f"macro values not found in the PDF's text: {missing}"
+    claims = (workdir / "results" / "claims.md").read_text().splitlines()[0].lstrip("# ")
+    assert "Builtfromthetestprofile" in joined and claims.replace(" ", "") in joined, "page 1's banner with its claims"
 
 
 def test_the_paper_rebuilds_to_the_same_bytes_and_leaves_no_build_folder(paper, tmp_path):

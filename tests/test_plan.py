@@ -387,9 +387,13 @@ def test_summary_holds_the_papers_quantities(tmp_path):
         _cell_file(tmp_path / "c.csv", "flowmo", "twin", "reach", "vortex", [(0, 2.0, 40, 300), (0, 4.0, 40, 300)]),
         _cell_file(tmp_path / "d.csv", "pid_los", "twin", "reach", "none", [(1, 0.1, 5, 50), (1, 0.2, 7, 70)]),
     ]
-    summarize(*files, summary=tmp_path / "summary.csv")
+    summarize(*files[::-1], summary=tmp_path / "summary.csv", episodes=tmp_path / "episodes.csv")
     rows = {(r["method"], r["boat"], r["task"], r["flow"]): r
             for r in csv.DictReader(open(tmp_path / "summary.csv"))}
+    eps = list(csv.DictReader(open(tmp_path / "episodes.csv")))  # every episode once, in the grid's order
+    assert [(r["method"], r["task"], r["flow"], r["final_distance"]) for r in eps][:3] == [
+        ("flowmo", "reach", "none", "0.5"), ("flowmo", "reach", "none", "3.0"), ("flowmo", "reach", "vortex", "2.0")]
+    assert len(eps) == 8 and eps[-1]["method"] == "pid_los"
     top = rows[("flowmo", "twin", "all", "all")]
     assert top["episodes"] == "6" and top["successes"] == "3" and float(top["success_pct"]) == 50.0
     assert float(top["final_distance"]) == pytest.approx(np.mean([0.5, 3.0, 0.4, 0.6, 2.0, 4.0]))

@@ -1,5 +1,6 @@
 """End-to-end runs of the workflow on the test profile."""
 
+import csv
 import shutil
 from pathlib import Path
 
@@ -12,7 +13,8 @@ from flowmo.models import MODELS
 
 def test_all_runs_on_the_test_profile(workdir):
     out = (workdir / "run.out").read_text()
-    assert "Claims check: " in out, "a successful run prints the claims check's summary line"
+    assert "Claims (profile: test): " in out and "Table 1 entries and bold marks (profile: test): " in out, \
+        "a successful run prints the claims check's summary lines"
     if not shutil.which("latexmk"):
         assert "latexmk is not installed: `all` skips the paper PDF" in out
     else:  # with TeX Live, `all` builds the paper too (tests/test_paper.py reads it)
@@ -151,7 +153,12 @@ def test_tables_figures_numbers_and_claims(workdir):
     numbers = (workdir / "paper" / "generated" / "numbers.tex").read_text()
     assert "\\newcommand{\\PosTwentyFlowmo}" in numbers and "\\newcommand{\\PlanFlowmoSuccesses}" in numbers
     claims = (workdir / "results" / "claims.md").read_text()
-    assert claims.startswith("# Claims check: ")
+    assert claims.startswith("# Claims (profile: test): ") and "## Table 1, entry by entry" in claims
+    rows = list(csv.DictReader(open(workdir / "results" / "claims.csv")))
+    assert len(rows) == 107 and {r["verdict"] for r in rows} <= {"reproduced", "direction", "inconclusive",
+                                                                 "contradicted", "not comparable"}
+    assert next(r for r in rows if r["id"] == "params_matched")["verdict"] == "reproduced", "the paper's models"
+    assert "\\newcommand{\\ProfileBanner}{\\noindent\\fbox" in numbers and "Built from the test profile" in numbers
     proc = snakemake(workdir, "--report", "results/report.html", "--configfile", str(TEST_PROFILE))
     html = (workdir / "results" / "report.html").read_text()
     assert "failure_by_flow.png" in html and "planning.tex" in html and "claims.md" in html, proc.stderr[-2000:]

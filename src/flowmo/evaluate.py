@@ -12,6 +12,10 @@
 * Context ablation (FlowMo-WM): inferred c_t, zero c_t = 0, and shuffled
   c_t taken from window perm[i], perm a seeded derangement (one random cycle
   through all evaluation windows, so no window keeps its own context).
+* Per-window errors: each job also writes every window's errors at every
+  horizon (``errors`` .npz: ``{label}/position``, ``{label}/heading``, (N, H),
+  and ``episode``, (N,)), for the claims check's paired bootstrap: every model
+  and context meets the same windows, in the same order.
 
 All inference runs under ``torch.no_grad()`` in eval mode, in chunks of
 ``eval.batch`` windows whose frames are rendered once each.
@@ -27,10 +31,11 @@ import torch
 from flowmo.data import load_dataset
 from flowmo.device import resolve_device
 from flowmo.errors import FlowmoError
-from flowmo.io import write_csv
+from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
 from flowmo.names import MODELS, reported_horizon
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
+from flowmo.stats import boot_mean, episode_draws, percentile_interval
 from flowmo.train import load_model
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
@@ -74,18 +79,10 @@ def heading_error(pred: np.ndarray, target: np.ndarray) -> np.ndarray:
 def bootstrap(values: np.ndarray, episodes: np.ndarray, n_boot: int, seed: int, name: str):
     """Mean over windows and its 95 % bootstrap interval over episodes: (mean, lo, hi), each (H,).
 
-    ``values`` (N, H) per window, ``episodes`` (N,) the window's episode.  Each
-    resample draws episodes with replacement and weighs their windows by the
-    draw count; all resamples at once as one matrix product.
+    ``values`` (N, H) per window, ``episodes`` (N,) the window's episode: windows of one episode are
+    resampled together (``flowmo.stats.episode_draws``).
     """
-    uniq, inv = np.unique(episodes, return_inverse=True)
-    sums = np.zeros((len(uniq), values.shape[1]))
-    np.add.at(sums, inv, values)
-    counts = np.bincount(inv, minlength=len(uniq)).astype(np.float64)
-    rng = rng_for(seed, "bootstrap", name)
-    draws = rng.multinomial(len(uniq), np.full(len(uniq), 1.0 / len(uniq)), size=n_boot).astype(np.float64)
-    boot = (draws @ sums) / (draws @ counts)[:, None]
-    lo, hi = np.percentile(boot, [2.5, 97.5], axis=0)
+    lo, hi = percentile_interval(boot_mean(values, episode_draws(episodes, n_boot, seed, name)))
     return values.mean(axis=0), lo, hi
 
 
@@ -125,14 +122,46 @@ def rollout_all(model, state, fut_actions, chunk: int, context="inferred", perm=
     return np.concatenate(preds)
 
 
-def metric_rows(label: str, pred, target, episodes, cfg, name: str) -> list[list]:
-    """Rows (label, h, metric, mean, lo, hi) of position and heading error at every horizon h = 1..H."""
+METRICS = (("position", position_error), ("heading", heading_error))
+
+
+def window_errors(label: str, pred, target) -> dict[str, np.ndarray]:
+    """{"label/metric": (N, H) error of every window at every horizon h = 1..H}."""
+    return {f"{label}/{metric}": fn(pred[:, 1:], target[:, 1:]) for metric, fn in METRICS}
+
+
+def metric_rows(label: str, errors: dict, episodes, cfg, name: str) -> list[list]:
+    """Rows (label, h, metric, mean, lo, hi) of position and heading error at every horizon h = 1..H, from
+    ``window_errors``."""
     rows = []
-    for metric, fn in (("position", position_error), ("heading", heading_error)):
-        err = fn(pred[:, 1:], target[:, 1:])  # (N, H)
+    for metric, _ in METRICS:
+        err = errors[f"{label}/{metric}"]
         mean, lo, hi = bootstrap(err, episodes, int(cfg["eval"]["bootstrap"]), cfg["seed"], f"{name}/{metric}")
         rows += [[label, h + 1, metric, f"{mean[h]:.6f}", f"{lo[h]:.6f}", f"{hi[h]:.6f}"] for h in range(len(mean))]
     return rows
+
+
+def write_errors(path, errors: dict, episodes) -> None:
+    """The per-window errors and each window's test episode, as one deterministic .npz."""
+    atomic_write_bytes(path, npz_bytes({**errors, "episode": np.asarray(episodes, dtype=np.int64)}))
+
+
+def read_errors(path, labels) -> dict[str, np.ndarray]:
+    """The arrays of an ``errors`` file, checked to hold each of ``labels``' metrics for the same windows."""
+    try:
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as e:  # a damaged zip raises several types
+        raise EvaluationError(f"{path}: unreadable per-window errors ({type(e).__name__}: {e})") from None
+    want = ["episode", *(f"{label}/{m}" for label in labels for m, _ in METRICS)]
+    missing = [k for k in want if k not in arrays]
+    if missing:
+        raise EvaluationError(f"{path}: per-window errors lack {missing}")
+    n = len(arrays["episode"])
+    bad = [k for k in want[1:] if arrays[k].ndim != 2 or len(arrays[k]) != n or not np.isfinite(arrays[k]).all()]
+    if bad:
+        raise EvaluationError(f"{path}: per-window errors {bad} are not finite ({n}, H) arrays")
+    return arrays
 
 
 def eval_setup(cfg: dict, data):
@@ -149,41 +178,52 @@ def eval_model(cfg: dict, model: str, model_file, batcher):
     return load_model(model_file, expect_model=model, cfg=cfg, device=batcher.device)[0]
 
 
-def evaluate_model(model: str, cfg: dict, model_file, data, prediction, log=print) -> Path:
+def evaluate_model(model: str, cfg: dict, model_file, data, prediction, errors=None, log=print) -> Path:
     """Per-horizon prediction metrics of one model on the test split ``data``: CSV ``prediction``
-    (model, h, metric, mean, lo, hi)."""
+    (model, h, metric, mean, lo, hi), and each window's errors in ``errors`` (.npz, if given)."""
     _, batcher, windows = eval_setup(cfg, data)
     net = eval_model(cfg, model, model_file, batcher)
     chunk = int(cfg["eval"]["batch"])
     state, fut, target = encode_all(net, batcher, windows, chunk)
-    rows = metric_rows(model, rollout_all(net, state, fut, chunk), target, windows[:, 0], cfg, model)
+    err = window_errors(model, rollout_all(net, state, fut, chunk), target)
+    rows = metric_rows(model, err, windows[:, 0], cfg, model)
     write_csv(prediction, ("model", *COLUMNS), rows)
+    if errors is not None:
+        write_errors(errors, err, windows[:, 0])
     log(f"{model}: {len(windows)} test windows from {len(np.unique(windows[:, 0]))} episodes; "
         + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(rows))))
     return Path(prediction)
 
 
-def ablation(cfg: dict, model_file, data, table, log=print) -> Path:
+CONTEXTS = ("inferred", "zero", "shuffled")
+
+
+def ablation(cfg: dict, model_file, data, table, errors=None, log=print) -> Path:
     """FlowMo-WM with inferred, zero and shuffled context on the same windows: CSV ``table``
-    (context, h, metric, mean, lo, hi)."""
+    (context, h, metric, mean, lo, hi), and each window's errors in ``errors`` (.npz, if given)."""
     _, batcher, windows = eval_setup(cfg, data)
     net = eval_model(cfg, "flowmo", model_file, batcher)
-    write_csv(table, ("context", *COLUMNS), context_ablation(net, batcher, windows, cfg, log))
+    rows, err = context_ablation(net, batcher, windows, cfg, log)
+    write_csv(table, ("context", *COLUMNS), rows)
+    if errors is not None:
+        write_errors(errors, err, windows[:, 0])
     return Path(table)
 
 
-def context_ablation(net, batcher, windows, cfg: dict, log=print) -> list[list]:
-    """Metric rows of ``net`` with inferred, zero and shuffled context (``derangement``) on ``windows``."""
+def context_ablation(net, batcher, windows, cfg: dict, log=print) -> tuple[list[list], dict]:
+    """Metric rows and per-window errors of ``net`` with inferred, zero and shuffled context
+    (``derangement``) on ``windows``."""
     chunk = int(cfg["eval"]["batch"])
     state, fut, target = encode_all(net, batcher, windows, chunk)
     perm = derangement(len(windows), cfg["seed"])
-    rows = []
-    for context in ("inferred", "zero", "shuffled"):
-        pred = rollout_all(net, state, fut, chunk, context, perm)
-        new = metric_rows(context, pred, target, windows[:, 0], cfg, "ablation")
+    rows, errors = [], {}
+    for context in CONTEXTS:
+        err = window_errors(context, rollout_all(net, state, fut, chunk, context, perm), target)
+        new = metric_rows(context, err, windows[:, 0], cfg, "ablation")
         rows += new
+        errors.update(err)
         log(f"context {context}: " + ", ".join(f"{m}@{h} {v:.3f}" for (m, h), v in zip(SUMMARY, summary_values(new))))
-    return rows
+    return rows, errors
 
 
 def summary_values(rows) -> list[float]:

@@ -15,7 +15,9 @@ Fit on the windows of one half of the test episodes (even episode index),
 score on the other half (odd): disjoint episodes.  Features are standardized
 on the fit set; ridge regression with its penalty chosen by efficient
 leave-one-out cross-validation over ``eval.probe_alphas``; R^2 averaged
-uniformly over a target's components.
+uniformly over a target's components.  Its 95 % interval: the fitted probe's
+score-set R^2 under ``eval.bootstrap`` resamples of the score episodes (the
+same resamples for every model, feature set and target).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from sklearn.preprocessing import StandardScaler
 
 from flowmo.evaluate import EvaluationError, encode_all, eval_model, eval_setup
 from flowmo.io import write_csv
+from flowmo.stats import boot_r2, episode_draws, percentile_interval
 
 TARGETS = ("momentum", "local_flow", "drift")
 
@@ -55,16 +58,19 @@ def features(name: str, state) -> dict[str, np.ndarray]:
     return {"latent": state.double().cpu().numpy()}
 
 
-def fit_probe(x_fit, y_fit, x_score, y_score, alphas) -> float:
-    """R^2 on the score set of a standardized ridge probe fitted on the fit set."""
+def fit_probe(x_fit, y_fit, x_score, alphas) -> np.ndarray:
+    """The score set's predictions of a standardized ridge probe fitted on the fit set."""
     probe = make_pipeline(StandardScaler(), RidgeCV(alphas=alphas))
     probe.fit(x_fit, y_fit)
-    return float(r2_score(y_score, probe.predict(x_score), multioutput="uniform_average"))
+    return probe.predict(x_score).reshape(len(x_score), -1)
+
+
+COLUMNS = ("model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score")
 
 
 def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
     """Probe every model of ``model_files`` (name=file) on the test split ``data``: CSV ``table``
-    (model, features, target, r2, n_fit, n_score)."""
+    (model, features, target, r2, lo, hi, n_fit, n_score)."""
     ds, batcher, windows = eval_setup(cfg, data)
     fit = windows[:, 0] % 2 == 0
     if fit.all() or not fit.any():
@@ -72,15 +78,19 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
     lo, hi, n = cfg["eval"]["probe_alphas"]
     alphas = np.logspace(lo, hi, int(n))
     targets = probe_targets(ds, windows)
+    draws = episode_draws(windows[~fit, 0], int(cfg["eval"]["bootstrap"]), cfg["seed"], "probes")
     rows = []
     for name, path in model_files.items():
         net = eval_model(cfg, name, path, batcher)
         state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]))[0]
         for fname, x in features(name, state).items():
             for tname in TARGETS:
-                y = targets[tname]
-                r2 = fit_probe(x[fit], y[fit], x[~fit], y[~fit], alphas)
-                rows.append([name, fname, tname, f"{r2:.6f}", int(fit.sum()), int((~fit).sum())])
-                log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f}")
-    write_csv(table, ("model", "features", "target", "r2", "n_fit", "n_score"), rows)
+                y = targets[tname].reshape(len(windows), -1)
+                y_hat = fit_probe(x[fit], y[fit], x[~fit], alphas)
+                r2 = r2_score(y[~fit], y_hat, multioutput="uniform_average")
+                lo, hi = percentile_interval(boot_r2(y[~fit], y_hat, draws))
+                rows.append([name, fname, tname, f"{r2:.6f}", f"{lo:.6f}", f"{hi:.6f}", int(fit.sum()),
+                             int((~fit).sum())])
+                log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f} [{lo:+.3f}, {hi:+.3f}]")
+    write_csv(table, COLUMNS, rows)
     return Path(table)

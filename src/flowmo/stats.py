@@ -1,8 +1,24 @@
-"""Intervals for the numbers that are compared: Wilson intervals for rates (numpy only)."""
+"""Intervals and tests for the numbers that are compared (numpy only).
+
+* ``wilson``: the Wilson score interval of a rate.
+* ``episode_draws``: the resamples of a bootstrap over *episodes*: every resample draws the episodes with
+  replacement, and an item (a window, a planning episode) counts as often as its episode was drawn.  One
+  seeded draw matrix serves every statistic of the same items, so two models scored on the same windows
+  are resampled identically: the bootstrap is paired.
+* ``stratified_draws``: the same within strata (the planning grid's cells), paired across methods when the
+  methods' items are listed in the same order.
+* ``boot_mean``, ``boot_r2``: a mean and a coefficient of determination under those resamples, all at once
+  as matrix products.
+* ``mcnemar``: the exact McNemar test of two success indicators on the same episodes.
+"""
 
 from __future__ import annotations
 
+from math import comb
+
 import numpy as np
+
+from flowmo.seeding import rng_for
 
 Z95 = 1.959963984540054
 
@@ -15,3 +31,73 @@ def wilson(successes, n, z: float = Z95):
     centre = (p + z * z / (2 * n)) / denom
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return centre - half, centre + half
+
+
+def episode_draws(episodes, n_boot: int, seed: int, name) -> np.ndarray:
+    """(n_boot, N) weights of N items under ``n_boot`` resamples of their episodes (``episodes`` (N,) labels).
+
+    A weight is the number of times the item's episode was drawn. Seeded by ``name`` (a str or a tuple of
+    identity parts) under the master ``seed``.
+    """
+    uniq, inv = np.unique(np.asarray(episodes), return_inverse=True)
+    rng = rng_for(seed, "bootstrap", *((name,) if isinstance(name, str) else name))
+    draws = rng.multinomial(len(uniq), np.full(len(uniq), 1.0 / len(uniq)), size=int(n_boot)).astype(np.float64)
+    return draws[:, inv]
+
+
+def stratified_draws(strata, n_boot: int, seed: int, name) -> np.ndarray:
+    """(n_boot, N) weights of N items resampled with replacement within each stratum (``strata`` (N,) labels):
+    every resample keeps each stratum's size (a planning cell's episodes stay that cell's count)."""
+    labels, inv = np.unique(np.asarray(strata), return_inverse=True)  # sorted: the same draws in any order
+    rng = rng_for(seed, "bootstrap", *((name,) if isinstance(name, str) else name))
+    out = np.zeros((int(n_boot), len(inv)))
+    rows = np.arange(int(n_boot))[:, None]
+    for s in range(len(labels)):
+        idx = np.flatnonzero(inv == s)
+        picks = idx[rng.integers(0, len(idx), size=(int(n_boot), len(idx)))]
+        np.add.at(out, (np.broadcast_to(rows, picks.shape), picks), 1.0)
+    return out
+
+
+def percentile_interval(boot: np.ndarray, level: float = 0.95):
+    """(lo, hi): the percentile interval of bootstrap replicates along axis 0."""
+    tail = 100 * (1 - level) / 2
+    lo, hi = np.percentile(boot, [tail, 100 - tail], axis=0)
+    return lo, hi
+
+
+def boot_mean(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The weighted mean of ``values`` (N,) or (N, K) under each resample's ``weights`` (B, N): (B,) or (B, K)."""
+    return (weights @ values) / weights.sum(axis=1).reshape((-1,) + (1,) * (np.ndim(values) - 1))
+
+
+def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
+    """R^2 averaged uniformly over the columns of ``y`` (N, K): scikit-learn's ``uniform_average``."""
+    ss_res = ((y - y_hat) ** 2).sum(axis=0)
+    ss_tot = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+    return float(np.mean(1 - ss_res / ss_tot))
+
+
+def boot_r2(y: np.ndarray, y_hat: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``r2`` of fixed predictions under each resample's ``weights`` (B, N): (B,)."""
+    w = weights.sum(axis=1, keepdims=True)
+    ss_res = weights @ (y - y_hat) ** 2
+    ss_tot = weights @ (y * y) - (weights @ y) ** 2 / w
+    return (1 - ss_res / ss_tot).mean(axis=1)
+
+
+def mcnemar(a, b) -> dict:
+    """The exact (binomial) McNemar test of success indicators ``a`` and ``b`` on the same episodes.
+
+    Returns the discordant counts (``a_only``: a succeeded and b failed; ``b_only``) and the two-sided p value
+    of "a and b succeed equally often".
+    """
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if a.shape != b.shape:
+        raise ValueError(f"McNemar's test needs paired indicators, got shapes {a.shape} and {b.shape}")
+    n10, n01 = int((a & ~b).sum()), int((~a & b).sum())
+    n = n10 + n01
+    if n == 0:
+        return {"a_only": 0, "b_only": 0, "p": 1.0}
+    tail = sum(comb(n, k) for k in range(min(n10, n01) + 1)) / 2 ** n
+    return {"a_only": n10, "b_only": n01, "p": min(1.0, 2 * tail)}

@@ -34,7 +34,7 @@ import torch
 from tqdm import tqdm
 
 from flowmo.data import load_dataset
-from flowmo.device import resolve_device
+from flowmo.device import describe_device, resolve_device
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, write_csv
 from flowmo.models import MODELS, build, model_section, n_params
@@ -254,7 +254,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     bar.close()
     net.eval()
     _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, **made_with(cfg, name), "fingerprint": fp,
-           "step": int(tc["steps"]), "n_params": n_params(net),
+           "step": int(tc["steps"]), "n_params": n_params(net), "trained_on": describe_device(device),
            "model_state": {k: v.detach().cpu() for k, v in net.state_dict().items()}}, Path(model_file))
     write_csv(metrics, METRIC_FIELDS, [[r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]] for r in rows])
     if ckpt_path.exists():

@@ -7,7 +7,8 @@ rule evaluate:
         model="results/models/{model}.pt",
         data="results/data/test",
     output:
-        "results/eval/prediction/{model}.csv",
+        prediction="results/eval/prediction/{model}.csv",
+        errors="results/eval/errors/{model}.npz",
     log:
         "results/logs/evaluate/{model}.log",
     benchmark:
@@ -19,7 +20,7 @@ rule evaluate:
         cfg=job("evaluate"),
     shell:
         "flowmo evaluate --model {wildcards.model} --in model_file={input.model} --in data={input.data} "
-        "--out prediction={output} --threads {threads} > {log} 2>&1"
+        "--out prediction={output.prediction} --out errors={output.errors} --threads {threads} > {log} 2>&1"
 
 
 rule gather_prediction:
@@ -43,7 +44,8 @@ rule ablation:
         model="results/models/flowmo.pt",
         data="results/data/test",
     output:
-        "results/eval/ablation.csv",
+        table="results/eval/ablation.csv",
+        errors="results/eval/errors/ablation.npz",
     log:
         "results/logs/ablation.log",
     benchmark:
@@ -54,8 +56,8 @@ rule ablation:
     params:
         cfg=job("ablation"),
     shell:
-        "flowmo ablation --in model_file={input.model} --in data={input.data} --out table={output} "
-        "--threads {threads} > {log} 2>&1"
+        "flowmo ablation --in model_file={input.model} --in data={input.data} --out table={output.table} "
+        "--out errors={output.errors} --threads {threads} > {log} 2>&1"
 
 
 MODEL_FILES = {m: f"results/models/{m}.pt" for m in MODELS}

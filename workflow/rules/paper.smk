@@ -12,6 +12,10 @@ NUMBER_INPUTS = {
 rule paper_numbers:
     input:
         **NUMBER_INPUTS,
+        **MODEL_FILES,
+        claims="results/claims.csv",
+        train_data="results/data/train",
+        test_data="results/data/test",
         module=figure_module("paper_numbers"),
     output:
         "paper/generated/numbers.tex",
@@ -22,14 +26,34 @@ rule paper_numbers:
     conda:
         CONDA_ENV
     params:
-        ins=in_args(NUMBER_INPUTS),
+        ins=in_args(
+            {
+                **NUMBER_INPUTS,
+                "claims": "results/claims.csv",
+                "train_data": "results/data/train",
+                "test_data": "results/data/test",
+                **MODEL_FILES,
+            }
+        ),
+        cfg=job("paper_numbers"),
     shell:
         "flowmo paper-numbers {params.ins} --out tex={output} > {log} 2>&1"
 
 
+CLAIM_INPUTS = {
+    **{f"prediction_{m}": f"results/eval/errors/{m}.npz" for m in MODELS},
+    "ablation_errors": "results/eval/errors/ablation.npz",
+    "probes": "results/eval/probes.csv",
+    "plan_episodes": "results/plan/episodes.csv",
+    "params": "results/tables/params.csv",
+    "train_data": "results/data/train",
+    "test_data": "results/data/test",
+}
+
+
 rule claims:
     input:
-        **NUMBER_INPUTS,
+        **CLAIM_INPUTS,
         module=figure_module("claims"),
     output:
         csv="results/claims.csv",
@@ -41,7 +65,8 @@ rule claims:
     conda:
         CONDA_ENV
     params:
-        ins=in_args(NUMBER_INPUTS),
+        ins=in_args(CLAIM_INPUTS),
+        cfg=job("claims"),
     shell:
         "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1"
 

@@ -50,7 +50,8 @@ rule summarize_plan:
     input:
         plan_cells(f"results/plan/{PLAN_CELL}.csv"),
     output:
-        "results/plan/summary.csv",
+        summary="results/plan/summary.csv",
+        episodes="results/plan/episodes.csv",
     log:
         "results/logs/plan/summary.log",
     benchmark:
@@ -58,7 +59,7 @@ rule summarize_plan:
     conda:
         CONDA_ENV
     shell:
-        "flowmo summarize-plan {input} --out summary={output} > {log} 2>&1"
+        "flowmo summarize-plan {input} --out summary={output.summary} --out episodes={output.episodes} > {log} 2>&1"
 
 
 # After the summary (its cross-check), not beside the cells: ready while the models train, a job with 320

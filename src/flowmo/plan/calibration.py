@@ -16,18 +16,13 @@ import numpy as np
 
 from flowmo.io import write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, TASKS
+from flowmo.paper_values import TABLE1
 from flowmo.plan.cell import PlanError, cell_episodes, read_cells
 from flowmo.sim import top_speed
 from flowmo.stats import wilson
 
 #: The paper's LOS block of Table 1: success %, final distance, energy, steps, per (controller, boat).
-PAPER_LOS = {
-    ("pid_los", "twin"): (85.4, 0.699, 210.5, 300.6), ("noflow_los", "twin"): (51.1, 1.117, 120.0, 194.9),
-    ("estimator_los", "twin"): (91.2, 0.626, 198.7, 298.5), ("oracle_los", "twin"): (50.7, 1.128, 131.2, 201.1),
-    ("pid_los", "triangle"): (100.0, 0.498, 162.4, 320.8), ("noflow_los", "triangle"): (100.0, 0.499, 144.3, 289.7),
-    ("estimator_los", "triangle"): (100.0, 0.505, 149.3, 286.1),
-    ("oracle_los", "triangle"): (100.0, 0.513, 141.6, 288.8),
-}
+PAPER_LOS = {key: row for key, row in TABLE1.items() if key[0] in LOS_METHODS}
 #: Edges of the flow-strength bins (the last is open).
 STRENGTH_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, np.inf)
 CALIBRATION_COLUMNS = ("boat", "method", "group", "value", "episodes", "successes", "success_pct", "lo_pct",

@@ -179,8 +179,11 @@ def read_cells(paths) -> list[dict]:
     return rows
 
 
-def summarize(*cells, summary) -> str:
+def summarize(*cells, summary, episodes=None) -> str:
     """Aggregate the ``cells``' CSVs to the paper's quantities; write ``summary`` (CSV) and return its text.
+
+    ``episodes`` (if given): every cell's episode rows in one CSV, in the summary's order of methods, boats,
+    tasks and families, for the claims check's paired comparisons (every method meets the same episodes).
 
     Rows with task = flow = "all": per method and boat (the planning table): success %, final distance
     averaged over all episodes, energy and steps averaged over successful episodes (empty if none).
@@ -199,9 +202,13 @@ def summarize(*cells, summary) -> str:
     key = np.stack([method, boat, task, flow, np.array([r["episode"] for r in rows])], 1)
     if len({tuple(k) for k in key}) != len(rows):
         raise PlanError("planning cells overlap: an episode appears twice")
+    if episodes is not None:
+        canon = {"method": METHODS, "boat": BOATS, "task": TASKS, "flow": FLOW_FAMILIES}
+        ordered = sorted(rows, key=lambda r: (*(names.index(r[k]) for k, names in canon.items()), int(r["episode"])))
+        write_csv(episodes, CSV_COLUMNS, [[r[c] for c in CSV_COLUMNS] for r in ordered])
 
     def order(values, canon):
-        present = set(values)
+        present = set(values.tolist())
         return [v for v in canon if v in present]
 
     out_rows = []

@@ -1,0 +1,330 @@
+"""The claims check and the paper's generated text on planted results where every answer is known.
+
+``planted`` writes a whole results tree (per-window errors, probes, planning episodes, parameter counts, dataset
+manifests) whose values are the paper's own, at the paper profile's sizes; every claim is then *reproduced*.
+Each test plants one change and asserts the verdict it must give.
+"""
+
+import copy
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+import torch
+
+from flowmo import paper_values as P
+from flowmo.config import REPO_ROOT, load
+from flowmo.figures.claims import claims, write_claims
+from flowmo.names import LABELS, METHODS, MODELS
+
+PAPER_CFG = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/paper.yaml"])
+DEFAULT_CFG = load([REPO_ROOT / "config/config.yaml"])
+N_WINDOWS, N_EPISODES, H = 480, 96, 60
+#: The paper's prediction numbers, as planted (the comparison models' other values: clearly worse).
+PREDICTION = {"flowmo": {"pos@20": 0.151, "pos@60": 0.344, "heading@60": 0.110},
+              "lewm": {"pos@20": 0.300, "pos@60": 0.550, "heading@60": 0.200},
+              "rssm": {"pos@20": 0.260, "pos@60": 0.426, "heading@60": 0.122},
+              "tdmpc2": {"pos@20": 0.223, "pos@60": 0.500, "heading@60": 0.160}}
+CONTEXT = {"inferred": (0.151, 0.344), "zero": (0.441, 0.840), "shuffled": (0.563, 1.100)}
+PROBES = {"momentum": (0.667, 0.62, 0.71), "local_flow": (0.01, -0.03, 0.05), "drift": (-0.02, -0.06, 0.03)}
+
+
+def base_plan() -> dict:
+    """{(method, boat): [success fraction, distance, energy, steps]}: Table 1."""
+    return {k: [v[0] / 100, *v[1:]] for k, v in P.TABLE1.items()}
+
+
+def _profile(h: int) -> float:
+    return h / 20 if h <= 20 else 1 + (h - 20) / 40
+
+
+def _errors(values: dict, rng) -> dict:
+    """(N, H) errors whose means at h = 20 and 60 are the planted ones (noise 5 % per window)."""
+    out = {}
+    for metric, (v20, v60) in values.items():
+        cols = np.array([v20 * _profile(h) if h <= 20 else v20 + (v60 - v20) * (h - 20) / 40 for h in range(1, H + 1)])
+        noise = 1 + 0.05 * rng.standard_normal((N_WINDOWS, 1))
+        out[metric] = cols * noise / noise.mean()
+    return out
+
+
+def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, plan=None, twin_spread=0.1,
+            flip_episodes=None):
+    """A results tree with the planted values; returns the inputs of ``write_claims`` (and the files the
+    paper's numbers read)."""
+    from flowmo.evaluate import write_errors
+    from flowmo.plan.cell import CSV_COLUMNS, summarize
+
+    prediction = copy.deepcopy(prediction or PREDICTION)
+    context, probes, plan = context or CONTEXT, probes or PROBES, plan or base_plan()
+    rng = np.random.default_rng(0)
+    ev = root / "eval"
+    (ev / "errors").mkdir(parents=True, exist_ok=True)
+    episode = np.repeat(np.arange(N_EPISODES), N_WINDOWS // N_EPISODES)
+    files = {}
+    for m in MODELS:
+        p = prediction[m]
+        e = _errors({"position": (p["pos@20"], p["pos@60"]), "heading": (p["heading@60"], p["heading@60"])}, rng)
+        write_errors(ev / "errors" / f"{m}.npz", {f"{m}/{k}": v for k, v in e.items()}, episode)
+        files[f"prediction_{m}"] = ev / "errors" / f"{m}.npz"
+    ctx = {}
+    for c, (v20, v60) in context.items():
+        e = _errors({"position": (v20, v60), "heading": (0.1, 0.1)}, rng)
+        ctx.update({f"{c}/{k}": v for k, v in e.items()})
+    write_errors(ev / "errors" / "ablation.npz", ctx, episode)
+    _csv(ev / "ablation.csv", ["context", "h", "metric", "mean", "lo", "hi"],
+         [[c, h, "position", f"{ctx[f'{c}/position'][:, h - 1].mean():.6f}", 0, 9] for c in context for h in (20, 60)])
+    _csv(ev / "prediction_summary.csv", ["model", "pos@20", "pos@60", "heading@60"],
+         [[m, *(prediction[m][k] for k in ("pos@20", "pos@60", "heading@60"))] for m in MODELS])
+    rows = [["flowmo", f, t, *v, 240, 240] for f in ("z", "c", "z+c") for t, v in probes.items()]
+    _csv(ev / "probes.csv", ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"], rows)
+    _csv(root / "tables/params.csv", ["model", "label", "params", "paper_params", "rel_diff_pct"],
+         [["flowmo", "FlowMo-WM", 664220, 663964, 0.039], ["lewm", "LeWorldModel", 665040, 664612, 0.064],
+          ["rssm", "PlaNet/RSSM", 664728, 664644, 0.013], ["tdmpc2", "TD-MPC2", 667796, 667780, 0.002]])
+    for split, n in (("train", cfg["data"]["train_episodes"]), ("test", cfg["data"]["test_episodes"])):
+        (root / "data" / split).mkdir(parents=True, exist_ok=True)
+        manifest = {"n_episodes": n, "steps": cfg["data"]["steps"]}
+        (root / "data" / split / "manifest.json").write_text(json.dumps(manifest))
+    # planning: per cell, round(p n) successes (the first ones), the twin's success moved up in "none" and down
+    # in "vortex" by ``twin_spread`` (its flow sensitivity), constant distance, energy and steps
+    n = int(cfg["plan"]["episodes"])
+    lines = []
+    for (m, b), (p, dist, energy, steps) in plan.items():
+        for t in cfg["plan"]["tasks"]:
+            for f in cfg["plan"]["flows"]:
+                d = min(twin_spread, p, 1 - p) if b == "twin" else 0.0
+                q = p + d if f == "none" else p - d if f == "vortex" else p
+                k = int(round(q * n))
+                for i in range(n):
+                    ok = i < k
+                    if flip_episodes and (m, b) in flip_episodes:
+                        ok = flip_episodes[(m, b)](t, f, i, ok)
+                    lines.append([m, b, t, f, i, int(ok), dist, energy, int(round(steps))])
+    cells = _csv(root / "plan/all_cells.csv", list(CSV_COLUMNS), lines)
+    summarize(cells, summary=root / "plan/summary.csv", episodes=root / "plan/episodes.csv")
+    return {**files, "ablation_errors": ev / "errors" / "ablation.npz", "probes": ev / "probes.csv",
+            "plan_episodes": root / "plan/episodes.csv", "params": root / "tables/params.csv",
+            "train_data": root / "data/train", "test_data": root / "data/test"}
+
+
+def _csv(path, header, rows):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+def judge(root, cfg=PAPER_CFG, **plant):
+    inputs = planted(root, cfg, **plant)
+    lines = write_claims(root / "claims.csv", root / "claims.md", cfg, **inputs)
+    return {r["id"]: r for r in csv.DictReader(open(root / "claims.csv"))}, lines
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    return judge(tmp_path_factory.mktemp("paper"))
+
+
+def test_the_papers_own_numbers_reproduce_every_claim(paper_run):
+    got, lines = paper_run
+    assert set(got) == {c.id for c in claims()}, "one row per claim"
+    assert len([c for c in got if c.startswith("table1_")]) == 64, "Table 1 entry by entry"
+    assert len([c for c in got if c.startswith("bold_")]) == 15, "every bold mark with a single best entry"
+    assert len([c for c in got if c.startswith("flow_sensitive_")]) == len(METHODS), "'consistently': per method"
+    bad = {k: (r["verdict"], r["values"]) for k, r in got.items() if r["verdict"] != "reproduced"}
+    assert not bad, bad
+    assert lines.splitlines()[0].startswith("Claims (profile: paper): ") and "reproduced, of" in lines
+    assert "not comparable" not in lines
+
+
+def test_no_claim_is_checked_twice():
+    rows = claims()
+    assert len({c.id for c in rows}) == len(rows)
+    texts = [c.text for c in rows]
+    assert len(set(texts)) == len(texts)
+
+
+#: One representative claim in each of the four verdicts (planted: within tolerance, significant but outside,
+#: an interval spanning zero, a reversal).
+FOUR_WAYS = {
+    "reproduced": {},
+    "direction": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.10}}},
+    "inconclusive": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.223}}},
+    "contradicted": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.40}}},
+}
+
+
+@pytest.mark.parametrize("expect", FOUR_WAYS)
+def test_each_verdict_on_planted_prediction_errors(expect, tmp_path):
+    got, _ = judge(tmp_path, **FOUR_WAYS[expect])
+    assert got["lowest_pos20"]["verdict"] == expect, got["lowest_pos20"]
+
+
+def _plan_with(key, **change):
+    plan = base_plan()
+    for i, q in enumerate(("p", "dist", "energy", "steps")):
+        if q in change:
+            plan[key][i] = change[q]
+    return plan
+
+
+def _pred_with(model, **values):
+    return {**PREDICTION, model: {**PREDICTION[model], **values}}
+
+
+#: Planted reversals, one per directional claim; they touch different claims, so one run plants them all.
+REVERSED = {
+    # FlowMo-WM worst at every horizon; TD-MPC2 not the closest at h = 20, PlaNet/RSSM not at h = 60
+    "prediction": {"flowmo": {"pos@20": 0.40, "pos@60": 0.90, "heading@60": 0.30},
+                   "lewm": PREDICTION["lewm"], "rssm": {**PREDICTION["rssm"], "pos@60": 0.80},
+                   "tdmpc2": {**PREDICTION["tdmpc2"], "pos@20": 0.50}},
+    # zero and shuffled context below the inferred one, shuffled below zero
+    "context": {"inferred": (0.151, 0.344), "zero": (0.10, 0.20), "shuffled": (0.05, 0.10)},
+    "probes": {"momentum": (0.02, -0.01, 0.05), "local_flow": (0.5, 0.4, 0.6), "drift": (0.5, 0.4, 0.6)},
+    # FlowMo-WM at 60 % on both boats; PlaNet/RSSM worse on the triangle than on the twin
+    "plan": {**base_plan(), ("flowmo", "twin"): [0.6, 0.608, 232.9, 268.6],
+             ("flowmo", "triangle"): [0.6, 0.52, 209.4, 218.1], ("rssm", "triangle"): [0.5, 0.623, 248.2, 223.8]},
+    # every method's triangle fails in every shear episode: the triangle the flow-sensitive boat
+    "flip_episodes": {(m, "triangle"): (lambda t, f, i, ok: ok and f != "shear") for m in METHODS},
+}
+
+
+def test_every_directional_claim_turns_to_contradicted_on_planted_reversals(tmp_path, paper_run):
+    got, _ = judge(tmp_path, **REVERSED)
+    directional = [c.id for c in claims() if c.group != "Table 1" and c.effect is not None]
+    assert len(directional) == 26
+    assert all(paper_run[0][c]["verdict"] == "reproduced" for c in directional)
+    assert {c: got[c]["verdict"] for c in directional} == dict.fromkeys(directional, "contradicted")
+
+
+def test_value_claims_reproduced_contradicted_inconclusive_and_not_comparable(tmp_path, paper_run):
+    got, _ = judge(tmp_path / "far", plan=_plan_with(("pid_los", "twin"), p=0.6, dist=2.0, energy=400, steps=150))
+    for q in ("success_pct", "final_distance", "energy", "steps"):
+        assert got[f"table1_pid_los_twin_{q}"]["verdict"] == "contradicted", q
+    assert got["table1_estimator_los_twin_success_pct"]["verdict"] == "reproduced"
+    # just outside the tolerance, with an interval that still reaches it: 80.0 % against a band from 80.4, on
+    # 2,000 episodes
+    got, _ = judge(tmp_path / "near", plan=_plan_with(("pid_los", "twin"), p=0.795))
+    assert got["table1_pid_los_twin_success_pct"]["verdict"] == "inconclusive", got["table1_pid_los_twin_success_pct"]
+    # a count of the protocol: exact, or contradicted (a training set one episode short of the config's)
+    inputs = planted(tmp_path / "count")
+    (inputs["train_data"] / "manifest.json").write_text(json.dumps({"n_episodes": 2399, "steps": 300}))
+    write_claims(tmp_path / "count.csv", tmp_path / "count.md", PAPER_CFG, **inputs)
+    got = {r["id"]: r for r in csv.DictReader(open(tmp_path / "count.csv"))}
+    assert got["protocol_counts"]["verdict"] == "contradicted" and "train episodes: 2,399" in got["protocol_counts"][
+        "values"]
+    # the default profile: LOS values and parameter counts are comparable, the learned models' are not
+    cfg = copy.deepcopy(DEFAULT_CFG)
+    cfg["plan"]["episodes"] = 50  # the planted episodes (so a custom profile: the default with 50 per cell)
+    got, lines = judge(tmp_path / "default", cfg=cfg)
+    assert got["table1_flowmo_twin_success_pct"]["verdict"] == "not comparable"
+    assert got["lowest_pos20"]["verdict"] == "direction", "significant, its values not comparable"
+    assert "not comparable at this profile" in got["lowest_pos20"]["values"]
+    assert got["table1_pid_los_twin_success_pct"]["verdict"] == "reproduced", "the LOS world is the paper's"
+    assert got["params_matched"]["verdict"] == "reproduced" and got["protocol_counts"]["verdict"] == "not comparable"
+    assert lines.startswith("Claims (profile: custom): ") and "values not comparable at this profile for" in lines
+
+
+def test_table1_entries_and_bold_marks_flip(tmp_path):
+    """Every Table 1 entry turns to contradicted when its value is planted far off, and each bold mark when the
+    paper's best entry of a column is planted worst."""
+    cols = ("p", "dist", "energy", "steps")
+    far = {"p": lambda v: v - 0.4 if v > 0.5 else v + 0.4, "dist": lambda v: 3 * v, "energy": lambda v: 3 * v,
+           "steps": lambda v: 0.4 * v}
+    plan = base_plan()
+    for key in plan:  # every entry off at once: each entry's verdict reads only its own episodes
+        plan[key] = [far[c](v) for c, v in zip(cols, plan[key])]
+    got, _ = judge(tmp_path / "far", plan=plan)
+    entries = [c for c in got if c.startswith("table1_")]
+    assert all(got[c]["verdict"] == "contradicted" for c in entries), \
+        {c: got[c]["verdict"] for c in entries if got[c]["verdict"] != "contradicted"}
+    bold = [c for c in claims() if c.id.startswith("bold_")]
+    worst = base_plan()
+    for c in bold:
+        _, block, boat, *q = c.id.split("_")
+        q = "_".join(q)
+        i = [x for x, _ in P.TABLE1_QUANTITIES].index(q)
+        methods = MODELS if block == "learned" else tuple(m for m in METHODS if m not in MODELS)
+        top = [m for m in methods if c.text.startswith(f"Table 1 bold: {LABELS[m]} ")]
+        assert len(top) == 1, c.text
+        worst[(top[0], boat)][i] = (0.3 if i == 0 else 10 * worst[(top[0], boat)][i])
+    got, _ = judge(tmp_path / "worst", plan=worst)
+    assert all(got[c.id]["verdict"] == "contradicted" for c in bold), \
+        {c.id: got[c.id]["verdict"] for c in bold if got[c.id]["verdict"] != "contradicted"}
+
+
+def test_claims_are_deterministic_and_refuse_mismatched_inputs(tmp_path, paper_run):
+    from flowmo.figures.common import FigureError
+
+    inputs = planted(tmp_path / "a")
+    write_claims(tmp_path / "a.csv", tmp_path / "a.md", PAPER_CFG, **inputs)
+    write_claims(tmp_path / "b.csv", tmp_path / "b.md", PAPER_CFG, **inputs)
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    assert (tmp_path / "a.md").read_bytes() == (tmp_path / "b.md").read_bytes()
+    rows = list(csv.reader(open(inputs["plan_episodes"])))
+    _csv(inputs["plan_episodes"], rows[0], [r for r in rows[1:] if not (r[0] == "lewm" and r[4] == "3")])
+    with pytest.raises(FigureError, match="did not meet the same twin episodes"):
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs)
+
+
+# ---- the paper's generated text -----------------------------------------------------------------------------
+
+def _model_files(root, device="NVIDIA RTX 5090"):
+    from flowmo.train import MODEL_FORMAT, VERSION
+
+    out = {}
+    for m in MODELS:
+        out[m] = root / f"{m}.pt"
+        torch.save({"format": MODEL_FORMAT, "version": VERSION, "trained_on": device}, out[m])
+    return out
+
+
+def numbers(root, cfg=PAPER_CFG, **plant):
+    from flowmo.figures.numbers import write_numbers
+
+    inputs = planted(root, cfg, **plant)
+    write_claims(root / "claims.csv", root / "claims.md", cfg, **inputs)
+    text = write_numbers(root / "numbers.tex", cfg, root / "claims.csv", root / "eval/prediction_summary.csv",
+                         root / "eval/ablation.csv", inputs["probes"], root / "plan/summary.csv", inputs["params"],
+                         inputs["train_data"], inputs["test_data"], **_model_files(root))
+    return dict(re.findall(r"\\newcommand\{\\([A-Za-z]+)\}\{(.*)\}", text))
+
+
+def test_paper_numbers_and_prose_at_the_paper_profile(tmp_path):
+    m = numbers(tmp_path)
+    assert m["TrainEpisodes"] == "2{,}400" and m["TrainTransitions"] == "720{,}000" and m["TrainStates"] == "722{,}400"
+    assert m["TestTransitions"] == "144{,}000" and m["ImageSize"] == "160" and m["ValidWindows"] == "501{,}600"
+    assert m["WindowPool"] == "393{,}216" and m["EvalWindows"] == "16{,}384" and m["TrainSteps"] == "20{,}000"
+    assert m["BatchSize"] == "256" and m["LearningRate"] == "3\\times10^{-4}" and m["PlanCandidates"] == "512"
+    assert m["PlanRounds"] == "four" and m["EpisodesPerBar"] == "500" and m["EpisodesPerHeatmapCell"] == "200"
+    assert m["EpisodesPerBoatMethod"] == "2{,}000" and m["TrainDevice"] == "an NVIDIA RTX 5090 GPU"
+    assert m["ProfileBanner"] == "", "no banner at the paper's own profile"
+    assert m["GainSentence"] == ("This corresponds to approximately $32\\%$ and $19\\%$ lower position error, "
+                                 "respectively.")
+    assert m["HeadingTrend"] == "follows the same trend" and m["HighestSuccess"] == "has the highest success rate"
+    assert m["FlowSensitivity"] == "is consistently more sensitive" and m["Improves"] == "improves"
+    assert m["AblationConclusion"].startswith("Thus, removing or mismatching only the context pathway substantially")
+    # every macro the paper source uses is defined
+    used = set(re.findall(r"\\([A-Z][A-Za-z]+)", (REPO_ROOT / "paper/flowmo-wm.tex").read_text()))
+    assert {u for u in used if u not in ("And", "AND")} <= set(m), used - set(m)
+
+
+def test_paper_prose_follows_the_verdicts(tmp_path):
+    m = numbers(tmp_path / "worse", prediction=_pred_with("flowmo", **{"pos@60": 0.9, "heading@60": 0.3}),
+                context={**CONTEXT, "zero": (0.10, 0.2)},
+                plan=_plan_with(("flowmo", "twin"), p=0.5),
+                flip_episodes={("lewm", "triangle"): lambda t, f, i, ok: ok and f != "shear"})
+    assert m["Improves"] == "does not improve" and m["HeadingTrend"] == "does not follow the same trend"
+    assert "lower and" in m["GainSentence"] and "higher position error" in m["GainSentence"]
+    assert m["ZeroEffect"] == "decreases the errors to" and "does not" in m["AblationConclusion"]
+    assert m["HighestSuccess"] != "has the highest success rate"
+    assert m["FlowSensitivity"] == "is on average, though not for every method, more sensitive"
+    cfg = copy.deepcopy(DEFAULT_CFG)
+    cfg["plan"]["episodes"] = 50
+    m = numbers(tmp_path / "default", cfg=cfg)
+    assert "Built from the custom profile" in m["ProfileBanner"] and "1{,}200 (paper: 2{,}400)" in m["ProfileBanner"]
+    assert "Claims (profile: custom)" in m["ProfileBanner"] and m["ProtocolName"] == "this run (custom profile)"
