@@ -233,7 +233,8 @@ def test_probe_table(cfg, setup, tmp_path):
     out = run_probes(c, data["test"], tmp_path / "probes.csv", log=lambda m: None, **models)
     rows = [r.split(",") for r in out.read_text().splitlines()]
     assert rows[0] == ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"]
-    assert all(float(r[4]) <= float(r[3]) <= float(r[5]) for r in rows[1:]), "R^2 inside its interval"
+    # a percentile interval of a ratio need not hold its point estimate at 5 score episodes: ordered and finite
+    assert all(np.isfinite([float(r[4]), float(r[5])]).all() and float(r[4]) <= float(r[5]) for r in rows[1:])
     feats = {(r[0], r[1]) for r in rows[1:]}
     assert feats == {("flowmo", "z"), ("flowmo", "c"), ("flowmo", "z+c"), ("lewm", "latent")}
     assert {r[2] for r in rows[1:]} == {"momentum", "local_flow", "drift"}

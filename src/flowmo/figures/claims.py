@@ -506,7 +506,8 @@ def judge(ev: Evidence, paper_cfg: dict) -> list[dict]:
 
 
 def _fmt(x: float) -> str:
-    return f"{x:,.0f}" if abs(x) >= 1000 or float(x).is_integer() and abs(x) >= 10 else f"{x:.3g}"
+    """A paper value or tolerance bound: thousands separated, else four significant digits."""
+    return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.4g}"
 
 
 def value_text(v: Value, is_comparable: bool) -> str:
