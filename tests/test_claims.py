@@ -16,7 +16,7 @@ import torch
 
 from flowmo import paper_values as P
 from flowmo.config import REPO_ROOT, load
-from flowmo.figures.claims import claims, write_claims
+from flowmo.figures.claims import QUANTITIES, claims, write_claims
 from flowmo.names import LABELS, METHODS, MODELS
 
 PAPER_CFG = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/paper.yaml"])
@@ -247,7 +247,7 @@ def test_table1_entries_and_bold_marks_flip(tmp_path):
     for c in bold:
         _, block, boat, *q = c.id.split("_")
         q = "_".join(q)
-        i = [x for x, _ in P.TABLE1_QUANTITIES].index(q)
+        i = QUANTITIES.index(q)
         methods = MODELS if block == "learned" else tuple(m for m in METHODS if m not in MODELS)
         top = [m for m in methods if c.text.startswith(f"Table 1 bold: {LABELS[m]} ")]
         assert len(top) == 1, c.text

@@ -287,6 +287,7 @@ PRED, ABL, PROBES, PLAN = ("results/eval/errors/{model}.npz", "results/eval/erro
                            "results/eval/probes.csv", "results/plan/episodes.csv")
 PAIRED = "paired bootstrap over test episodes"
 PLAN_BOOT = "bootstrap over the shared episodes (stratified by cell, paired across methods)"
+QUANTITIES = tuple(q for q, _ in P.TABLE1_QUANTITIES)
 _Q_KIND = {"success_pct": "success", "final_distance": "distance", "energy": "energy", "steps": "steps"}
 _Q_LABEL = {"success_pct": "success %", "final_distance": "final distance", "energy": "energy", "steps": "steps"}
 
@@ -380,9 +381,7 @@ def _table1(m: str, b: str, q: str) -> Claim:
             ours = ev.wilson(int(s.sum()), len(s))
         else:
             ours = ev.quantity(m, b, q).est()
-        return [Value(f"{LABELS[m]}, {b}, {_Q_LABEL[q]}", ours, P.TABLE1[(m, b)][[x for x, _ in
-                                                                                   P.TABLE1_QUANTITIES].index(q)],
-                      _Q_KIND[q])]
+        return [Value(f"{LABELS[m]}, {b}, {_Q_LABEL[q]}", ours, P.TABLE1[(m, b)][QUANTITIES.index(q)], _Q_KIND[q])]
 
     return Claim(f"table1_{m}_{b}_{q}", "Table 1", f"Table 1: {LABELS[m]}, {b}, {_Q_LABEL[q]}", PLAN,
                  "Wilson interval" if q == "success_pct" else f"{PLAN_BOOT} of the mean",
@@ -391,7 +390,7 @@ def _table1(m: str, b: str, q: str) -> Claim:
 
 def _bold(block: tuple, b: str, q: str, better: str) -> Claim | None:
     """Table 1's bold entry of one block and column: the paper's best there beats the block's others."""
-    col = [x for x, _ in P.TABLE1_QUANTITIES].index(q)
+    col = QUANTITIES.index(q)
     paper = {m: P.TABLE1[(m, b)][col] for m in block}
     best = (max if better == "higher" else min)(paper.values())
     bold = [m for m in block if paper[m] == best]

@@ -248,6 +248,14 @@ def prose_macros(verdicts: dict, v: dict) -> dict:
                                    "Thus, in this run, removing or mismatching the context pathway does not "
                                    "consistently destabilize rollout."),
         "AblationsShow": pick(ablation_all, "show", "do not show", "do not clearly show"),
+        "TogetherSentence": pick(
+            ablation_all,
+            "Together, the ablations and probes support the intended role of the temporal factorization: the "
+            "context branch is not just extra capacity, but a pathway whose contents affect rollout behavior.",
+            "Together, the ablations and probes of this run do not support the intended role of the temporal "
+            "factorization: removing or mismatching the context does not make rollout worse.",
+            "Together, the ablations and probes of this run support the intended role of the temporal "
+            "factorization only in part: not every change of the context makes rollout significantly worse."),
         "Improves": pick(improves, "improves", "does not improve", "does not significantly improve"),
         "MomentumSentence": pick(
             _holds(verdicts, "momentum_decodable"),
