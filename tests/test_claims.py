@@ -153,7 +153,8 @@ def test_no_claim_is_checked_twice():
 FOUR_WAYS = {
     "reproduced": {},
     "direction": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.10}}},
-    "inconclusive": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.223}}},
+    # FlowMo-WM 0.0005 m ahead of TD-MPC2, well inside the noise: a point above zero, an interval across it
+    "inconclusive": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.2225}}},
     "contradicted": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.40}}},
 }
 
