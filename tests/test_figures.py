@@ -185,3 +185,16 @@ def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys, monkey
     assert main(["paper", "--in", f"tex={tex}", "--out", f"pdf={tmp_path / 'p.pdf'}"]) == 2
     assert "latexmk is not installed" in capsys.readouterr().err
     assert not (tmp_path / "p.pdf").exists()
+
+
+def test_the_paper_rule_reads_the_files_its_source_includes(tmp_path):
+    from flowmo.paper import paper_inputs
+    from flowmo.stages import STAGES
+
+    got = paper_inputs(REPO_ROOT / "paper/flowmo-wm.tex")
+    assert got["tables"] == ["results/tables/planning.tex"]
+    made = {f"figures/{s[4:]}.pdf" for s in STAGES if s.startswith("fig_")}
+    assert len(got["figures"]) == 5 and set(got["figures"]) <= made, "each included figure is one the workflow makes"
+    assert "figures/los_calibration.pdf" not in got["figures"], "the supplementary figure is not the paper's"
+    (tmp_path / "p.tex").write_text("\\includegraphics[width=2cm]{figures/a}\\input{tables/b.tex}")
+    assert paper_inputs(tmp_path / "p.tex") == {"tables": ["results/tables/b.tex"], "figures": ["figures/a.pdf"]}

@@ -11,6 +11,7 @@ sets no trailer ID.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -22,6 +23,16 @@ from flowmo.io import atomic_write_bytes
 
 class PaperError(FlowmoError, RuntimeError):
     pass
+
+
+def paper_inputs(tex) -> dict[str, list[str]]:
+    """The generated files the source ``tex`` refers to, as workflow paths: ``tables``
+    (``results/tables/<name>.tex``) and ``figures`` (``figures/<name>.pdf``): the paper rule's inputs."""
+    text = Path(tex).read_text()
+    tables = re.findall(r"\\input\{tables/([^}]+?)(?:\.tex)?\}", text)
+    figures = re.findall(r"\\includegraphics(?:\[[^]]*\])?\{figures/([^}]+?)(?:\.pdf)?\}", text)
+    return {"tables": [f"results/tables/{t}.tex" for t in sorted(set(tables))],
+            "figures": [f"figures/{f}.pdf" for f in sorted(set(figures))]}
 
 
 def have_latexmk() -> bool:

@@ -71,12 +71,17 @@ rule claims:
         "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1"
 
 
+from flowmo.paper import paper_inputs
+
+PAPER_TEX = os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex")
+
+
+# The tables and figures the source includes (flowmo.paper.paper_inputs), not every one the workflow makes.
 rule paper:
     input:
-        tex=os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex"),
+        **paper_inputs(PAPER_TEX),
+        tex=PAPER_TEX,
         numbers="paper/generated/numbers.tex",
-        tables=expand("results/tables/{table}.tex", table=TABLE_NAMES),
-        figures=expand("figures/{name}.pdf", name=FIGURE_NAMES),
     output:
         "paper/flowmo-wm.pdf",
     log:
