@@ -197,7 +197,7 @@ REVERSED = {
 def test_every_directional_claim_turns_to_contradicted_on_planted_reversals(tmp_path, paper_run):
     got, _ = judge(tmp_path, **REVERSED)
     directional = [c.id for c in claims() if c.group != "Table 1" and c.effect is not None]
-    assert len(directional) == 26
+    assert len(directional) == 24
     assert all(paper_run[0][c]["verdict"] == "reproduced" for c in directional)
     assert {c: got[c]["verdict"] for c in directional} == dict.fromkeys(directional, "contradicted")
 

@@ -155,7 +155,7 @@ def test_tables_figures_numbers_and_claims(workdir):
     claims = (workdir / "results" / "claims.md").read_text()
     assert claims.startswith("# Claims (profile: test): ") and "## Table 1, entry by entry" in claims
     rows = list(csv.DictReader(open(workdir / "results" / "claims.csv")))
-    assert len(rows) == 107 and {r["verdict"] for r in rows} <= {"reproduced", "direction", "inconclusive",
+    assert len(rows) == 105 and {r["verdict"] for r in rows} <= {"reproduced", "direction", "inconclusive",
                                                                  "contradicted", "not comparable"}
     assert next(r for r in rows if r["id"] == "params_matched")["verdict"] == "reproduced", "the paper's models"
     assert "\\newcommand{\\ProfileBanner}{\\noindent\\fbox" in numbers and "Built from the test profile" in numbers

@@ -340,13 +340,9 @@ def _probe(target: str, decodable: bool) -> Claim:
                  if decodable else (lambda ev: []))
 
 
-def _best_learned(boat: str | None) -> Claim:
-    def stat(ev, m):
-        return ev.success_both(m) if boat is None else ev.quantity(m, boat, "success_pct")
-
+def _best_learned() -> Claim:
+    """FlowMo-WM the best learned planner over both boats (per boat: Table 1's bold success marks)."""
     def values(ev):
-        if boat is not None:
-            return []  # its values are Table 1's entries
         out = []
         for m in MODELS:
             k = int(sum(ev.plan[(m, b)]["success"].sum() for b in BOATS))
@@ -355,13 +351,11 @@ def _best_learned(boat: str | None) -> Claim:
                              "success"))
         return out
 
-    where = "both boats" if boat is None else f"the {boat} boat"
-    return Claim(f"best_learned_planner_{boat or 'both'}", "Planning",
-                 f"FlowMo-WM has the highest success among learned planners ({where})", PLAN,
+    return Claim("best_learned_planner_both", "Planning",
+                 "FlowMo-WM has the highest success among learned planners (both boats)", PLAN,
                  f"{PLAN_BOOT}: FlowMo-WM's success minus the best other learned planner's, in points", "planning",
-                 lambda ev: stat(ev, "flowmo") - most(*(stat(ev, m) for m in MODELS[1:])), values,
-                 lambda ev: "; ".join(ev.mcnemar("flowmo", m, b) for b in ((boat,) if boat else BOATS)
-                                      for m in MODELS[1:]))
+                 lambda ev: ev.success_both("flowmo") - most(*(ev.success_both(m) for m in MODELS[1:])), values,
+                 lambda ev: "; ".join(ev.mcnemar("flowmo", m, b) for b in BOATS for m in MODELS[1:]))
 
 
 def _flow_sensitive(m: str) -> Claim:
@@ -405,10 +399,13 @@ def _bold(block: tuple, b: str, q: str, better: str) -> Claim | None:
         return least(*gaps)
 
     kind = "learned" if block == MODELS else "LOS"
+    others = [m for m in block if m != top]
     return Claim(f"bold_{'learned' if block == MODELS else 'los'}_{b}_{q}", "Table 1",
                  f"Table 1 bold: {LABELS[top]} has the {'highest' if sign > 0 else 'lowest'} {_Q_LABEL[q]} of the "
                  f"{kind} block ({b})", PLAN, f"{PLAN_BOOT}: {LABELS[top]}'s margin over the block's next best",
-                 "planning" if block == MODELS else "los", effect)
+                 "planning" if block == MODELS else "los", effect,
+                 note=(lambda ev: "; ".join(ev.mcnemar(top, m, b) for m in others)) if q == "success_pct"
+                 else (lambda ev: ""))
 
 
 def _triangle_easier(ev) -> Boot:
@@ -433,7 +430,7 @@ def claims() -> list[Claim]:
         _ablation("shuffled_worst_pos60", "shuffled context raises pos@60 further than zero context", "shuffled",
                   "zero", 60, True),
         _probe("momentum", True), _probe("local_flow", False), _probe("drift", False),
-        _best_learned("twin"), _best_learned("triangle"), _best_learned(None),
+        _best_learned(),
         Claim("learned_better_on_triangle", "Planning",
               "every learned planner succeeds more often on the triangle than on the twin", PLAN,
               f"{PLAN_BOOT}: the smallest triangle-minus-twin success difference over the four, in points",
