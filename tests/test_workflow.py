@@ -113,7 +113,8 @@ def test_evaluation_outputs(workdir):
     assert summary[0] == "model,pos@20,pos@60,heading@60" and len(summary) == 1 + len(MODELS)
     assert {r.split(",")[0] for r in ev.joinpath("ablation.csv").read_text().splitlines()[1:]} == {
         "inferred", "zero", "shuffled"}
-    assert ev.joinpath("probes.csv").read_text().startswith("model,features,target,r2,n_fit,n_score")
+    assert ev.joinpath("probes.csv").read_text().startswith("model,features,target,r2,lo,hi,n_fit,n_score")
+    assert {p.name for p in ev.joinpath("errors").iterdir()} == {f"{m}.npz" for m in MODELS} | {"ablation.npz"}
 
 
 def test_planning_grid_outputs(workdir):
