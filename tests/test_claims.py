@@ -17,6 +17,7 @@ import torch
 from flowmo import paper_values as P
 from flowmo.config import REPO_ROOT, load
 from flowmo.figures.claims import QUANTITIES, claims, write_claims
+from flowmo.io import write_csv
 from flowmo.names import LABELS, METHODS, MODELS
 
 PAPER_CFG = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/paper.yaml"])
@@ -74,13 +75,13 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
         e = _errors({"position": (v20, v60), "heading": (0.1, 0.1)}, rng)
         ctx.update({f"{c}/{k}": v for k, v in e.items()})
     write_errors(ev / "errors" / "ablation.npz", ctx, episode)
-    _csv(ev / "ablation.csv", ["context", "h", "metric", "mean", "lo", "hi"],
+    write_csv(ev / "ablation.csv", ["context", "h", "metric", "mean", "lo", "hi"],
          [[c, h, "position", f"{ctx[f'{c}/position'][:, h - 1].mean():.6f}", 0, 9] for c in context for h in (20, 60)])
-    _csv(ev / "prediction_summary.csv", ["model", "pos@20", "pos@60", "heading@60"],
+    write_csv(ev / "prediction_summary.csv", ["model", "pos@20", "pos@60", "heading@60"],
          [[m, *(prediction[m][k] for k in ("pos@20", "pos@60", "heading@60"))] for m in MODELS])
     rows = [["flowmo", f, t, *v, 240, 240] for f in ("z", "c", "z+c") for t, v in probes.items()]
-    _csv(ev / "probes.csv", ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"], rows)
-    _csv(root / "tables/params.csv", ["model", "label", "params", "paper_params", "rel_diff_pct"],
+    write_csv(ev / "probes.csv", ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"], rows)
+    write_csv(root / "tables/params.csv", ["model", "label", "params", "paper_params", "rel_diff_pct"],
          [["flowmo", "FlowMo-WM", 664220, 663964, 0.039], ["lewm", "LeWorldModel", 665040, 664612, 0.064],
           ["rssm", "PlaNet/RSSM", 664728, 664644, 0.013], ["tdmpc2", "TD-MPC2", 667796, 667780, 0.002]])
     for split, n in (("train", cfg["data"]["train_episodes"]), ("test", cfg["data"]["test_episodes"])):
@@ -102,20 +103,12 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
                     if flip_episodes and (m, b) in flip_episodes:
                         ok = flip_episodes[(m, b)](t, f, i, ok)
                     lines.append([m, b, t, f, i, int(ok), dist, energy, int(round(steps))])
-    cells = _csv(root / "plan/all_cells.csv", list(CSV_COLUMNS), lines)
+    cells = root / "plan/all_cells.csv"
+    write_csv(cells, CSV_COLUMNS, lines)
     summarize(cells, summary=root / "plan/summary.csv", episodes=root / "plan/episodes.csv")
     return {**files, "ablation_errors": ev / "errors" / "ablation.npz", "probes": ev / "probes.csv",
             "plan_episodes": root / "plan/episodes.csv", "params": root / "tables/params.csv",
             "train_data": root / "data/train", "test_data": root / "data/test"}
-
-
-def _csv(path, header, rows):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(header)
-        w.writerows(rows)
-    return path
 
 
 def judge(root, cfg=PAPER_CFG, **plant):
@@ -267,7 +260,7 @@ def test_claims_are_deterministic_and_refuse_mismatched_inputs(tmp_path, paper_r
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     assert (tmp_path / "a.md").read_bytes() == (tmp_path / "b.md").read_bytes()
     rows = list(csv.reader(open(inputs["plan_episodes"])))
-    _csv(inputs["plan_episodes"], rows[0], [r for r in rows[1:] if not (r[0] == "lewm" and r[4] == "3")])
+    write_csv(inputs["plan_episodes"], rows[0], [r for r in rows[1:] if not (r[0] == "lewm" and r[4] == "3")])
     with pytest.raises(FigureError, match="did not meet the same twin episodes"):
         write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs)
 

@@ -226,22 +226,27 @@ class Evidence:
 
     def counts(self) -> dict:
         """The protocol counts this run used, from its datasets, config and planning episodes."""
-        from flowmo.windows import valid_times
-
-        tr, te = self.manifests["train"], self.manifests["test"]
-        valid = tr["n_episodes"] * len(valid_times(tr["steps"], int(self.cfg["windows"]["horizon"])))
-        test_valid = te["n_episodes"] * len(valid_times(te["steps"], int(self.cfg["windows"]["horizon"])))
         b0 = self.plan[(METHODS[0], BOATS[0])]["success"]
         cells = self.cells[BOATS[0]]
         tasks = {c.split("/")[0] for c in cells}
         flows = {c.split("/")[1] for c in cells}
-        return {"train_episodes": tr["n_episodes"], "train_transitions": tr["n_episodes"] * tr["steps"],
-                "train_states": tr["n_episodes"] * (tr["steps"] + 1), "test_episodes": te["n_episodes"],
-                "test_transitions": te["n_episodes"] * te["steps"], "valid_windows": valid,
-                "window_pool": int(self.cfg["train"]["pool"]), "eval_windows": min(int(self.cfg["eval"]["windows"]),
-                                                                                   test_valid),
+        return {**data_counts(self.cfg, self.manifests["train"], self.manifests["test"]),
                 "episodes_per_cell": len(b0) // len(set(cells)), "episodes_per_bar": len(b0) // len(tasks),
                 "episodes_per_heatmap_cell": len(b0) // len(flows), "episodes_per_boat_and_method": len(b0)}
+
+
+def data_counts(cfg: dict, train: dict, test: dict) -> dict:
+    """The dataset and window counts of a run, from its config and its datasets' manifests (``train``,
+    ``test``): what the claims check compares with the paper's and the paper's text prints."""
+    from flowmo.windows import valid_times
+
+    H = int(cfg["windows"]["horizon"])
+    return {"train_episodes": train["n_episodes"], "train_transitions": train["n_episodes"] * train["steps"],
+            "train_states": train["n_episodes"] * (train["steps"] + 1), "test_episodes": test["n_episodes"],
+            "test_transitions": test["n_episodes"] * test["steps"],
+            "valid_windows": train["n_episodes"] * len(valid_times(train["steps"], H)),
+            "window_pool": int(cfg["train"]["pool"]),
+            "eval_windows": min(int(cfg["eval"]["windows"]), test["n_episodes"] * len(valid_times(test["steps"], H)))}
 
 
 # ---- the claims, one row each ------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from flowmo import paper_values as P
 from flowmo.figures.ablation_table import values as ablation_values
-from flowmo.figures.claims import profile_name, tally
+from flowmo.figures.claims import data_counts, profile_name, tally
 from flowmo.figures.common import BOATS, LABELS, LOS_METHODS, MODELS, FigureError, read_csv
 from flowmo.io import atomic_write_text
 
@@ -156,11 +156,9 @@ def trained_on(model_files) -> str:
 
 def protocol_values(cfg: dict, train_data, test_data, plan_summary) -> dict:
     """The protocol this run used, in the paper's terms (``flowmo.paper_values.COUNTS`` and ``PROTOCOL``)."""
-    from flowmo.windows import HISTORY, valid_times
+    from flowmo.windows import HISTORY
 
     tr, te = (json.loads((Path(d) / "manifest.json").read_text()) for d in (train_data, test_data))
-    H = int(cfg["windows"]["horizon"])
-    valid = tr["n_episodes"] * len(valid_times(tr["steps"], H))
     tasks, flows = len(cfg["plan"]["tasks"]), len(cfg["plan"]["flows"])
     per_cell = int(cfg["plan"]["episodes"])
     rows = read_csv(plan_summary, ("method", "boat", "task", "flow", "episodes"))
@@ -169,12 +167,8 @@ def protocol_values(cfg: dict, train_data, test_data, plan_summary) -> dict:
         raise FigureError(f"{plan_summary}: episodes per boat and method {sorted(agg)}, but the config's grid has "
                           f"{per_cell * tasks * flows}")
     pl = cfg["plan"]["planner"]
-    return {"train_episodes": tr["n_episodes"], "episode_steps": tr["steps"],
-            "train_transitions": tr["n_episodes"] * tr["steps"], "train_states": tr["n_episodes"] * (tr["steps"] + 1),
-            "test_episodes": te["n_episodes"], "test_transitions": te["n_episodes"] * te["steps"],
-            "image_size": int(cfg["render"]["size"]), "history": HISTORY, "horizon": H, "valid_windows": valid,
-            "window_pool": int(cfg["train"]["pool"]),
-            "eval_windows": min(int(cfg["eval"]["windows"]), te["n_episodes"] * len(valid_times(te["steps"], H))),
+    return {**data_counts(cfg, tr, te), "episode_steps": tr["steps"], "image_size": int(cfg["render"]["size"]),
+            "history": HISTORY, "horizon": int(cfg["windows"]["horizon"]),
             "steps": int(cfg["train"]["steps"]), "batch": int(cfg["train"]["batch"]), "lr": float(cfg["train"]["lr"]),
             "candidates": int(pl["candidates"]), "planner_horizon": int(pl["horizon"]),
             "iterations": int(pl["iterations"]), "elites": int(pl["elites"]), "replan_every": int(pl["replan_every"]),
