@@ -35,7 +35,7 @@ from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
 from flowmo.names import MODELS, reported_horizon
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
-from flowmo.stats import boot_mean, episode_draws, percentile_interval
+from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval
 from flowmo.train import load_model
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
@@ -80,9 +80,9 @@ def bootstrap(values: np.ndarray, episodes: np.ndarray, n_boot: int, seed: int, 
     """Mean over windows and its 95 % bootstrap interval over episodes: (mean, lo, hi), each (H,).
 
     ``values`` (N, H) per window, ``episodes`` (N,) the window's episode: windows of one episode are
-    resampled together (``flowmo.stats.episode_draws``).
+    resampled together (``flowmo.stats.episode_resamples``).
     """
-    lo, hi = percentile_interval(boot_mean(values, episode_draws(episodes, n_boot, seed, name)))
+    lo, hi = percentile_interval(boot_episode_mean(values, *episode_resamples(episodes, n_boot, seed, name)))
     return values.mean(axis=0), lo, hi
 
 

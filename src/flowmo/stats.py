@@ -7,7 +7,8 @@
   are resampled identically: the bootstrap is paired.
 * ``stratified_draws``: the same within strata (the planning grid's cells), paired across methods when the
   methods' items are listed in the same order.
-* ``boot_mean``, ``boot_r2``: a mean and a coefficient of determination under those resamples, all at once
+* ``boot_episode_mean``: a mean under episode resamples from per-episode sums (the prediction metrics).
+* ``boot_r2``: a coefficient of determination under those resamples, all at once
   as matrix products.
 * ``mcnemar``: the exact McNemar test of two success indicators on the same episodes.
 """
@@ -33,16 +34,30 @@ def wilson(successes, n, z: float = Z95):
     return centre - half, centre + half
 
 
-def episode_draws(episodes, n_boot: int, seed: int, name) -> np.ndarray:
-    """(n_boot, N) weights of N items under ``n_boot`` resamples of their episodes (``episodes`` (N,) labels).
-
-    A weight is the number of times the item's episode was drawn. Seeded by ``name`` (a str or a tuple of
-    identity parts) under the master ``seed``.
-    """
+def episode_resamples(episodes, n_boot: int, seed: int, name) -> tuple[np.ndarray, np.ndarray]:
+    """(draws, inv): ``n_boot`` resamples of the distinct episodes of ``episodes`` (N,) labels, as (n_boot, E)
+    draw counts, and each item's episode index (N,). Seeded by ``name`` (a str or a tuple of identity parts)
+    under the master ``seed``."""
     uniq, inv = np.unique(np.asarray(episodes), return_inverse=True)
     rng = rng_for(seed, "bootstrap", *((name,) if isinstance(name, str) else name))
     draws = rng.multinomial(len(uniq), np.full(len(uniq), 1.0 / len(uniq)), size=int(n_boot)).astype(np.float64)
+    return draws, inv
+
+
+def episode_draws(episodes, n_boot: int, seed: int, name) -> np.ndarray:
+    """(n_boot, N) weights of N items under ``episode_resamples``: an item counts as often as its episode was
+    drawn."""
+    draws, inv = episode_resamples(episodes, n_boot, seed, name)
     return draws[:, inv]
+
+
+def boot_episode_mean(values: np.ndarray, draws: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    """The mean of ``values`` (N,) or (N, K) under each of ``episode_resamples``' resamples, from per-episode
+    sums: (B,) or (B, K), without an (n_boot, N) weight matrix."""
+    sums = np.zeros((draws.shape[1], *np.shape(values)[1:]))
+    np.add.at(sums, inv, values)
+    counts = np.bincount(inv, minlength=draws.shape[1]).astype(np.float64)
+    return (draws @ sums) / (draws @ counts).reshape((-1,) + (1,) * (np.ndim(values) - 1))
 
 
 def stratified_draws(strata, n_boot: int, seed: int, name) -> np.ndarray:
@@ -64,11 +79,6 @@ def percentile_interval(boot: np.ndarray, level: float = 0.95):
     tail = 100 * (1 - level) / 2
     lo, hi = np.percentile(boot, [tail, 100 - tail], axis=0)
     return lo, hi
-
-
-def boot_mean(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """The weighted mean of ``values`` (N,) or (N, K) under each resample's ``weights`` (B, N): (B,) or (B, K)."""
-    return (weights @ values) / weights.sum(axis=1).reshape((-1,) + (1,) * (np.ndim(values) - 1))
 
 
 def r2(y: np.ndarray, y_hat: np.ndarray) -> float:

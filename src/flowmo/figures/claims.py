@@ -38,7 +38,7 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.figures.common import FigureError, read_csv
 from flowmo.io import atomic_write_text, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, METHODS, MODELS, TASKS, reported_horizon
-from flowmo.stats import episode_draws, mcnemar, percentile_interval, stratified_draws, wilson
+from flowmo.stats import boot_episode_mean, episode_resamples, mcnemar, percentile_interval, stratified_draws, wilson
 
 #: Tolerance of each kind of value: (tolerance, relative?, why).
 TOLERANCES = {
@@ -135,7 +135,7 @@ class Evidence:
             if not np.array_equal(arrays["episode"], episodes):
                 raise FigureError(f"per-window errors of {name} are not on the same windows as FlowMo-WM's")
         self.horizon = self.errors["flowmo"]["flowmo/position"].shape[1]
-        self.windows = episode_draws(episodes, n_boot, seed, ("claims", "prediction"))
+        self.windows = episode_resamples(episodes, n_boot, seed, ("claims", "prediction"))
         self.probes = {(r["model"], r["features"], r["target"]): Est(float(r["r2"]), float(r["lo"]), float(r["hi"]))
                        for r in read_csv(probes, ("model", "features", "target", "r2", "lo", "hi"))}
         self.params = {r["model"]: (int(r["params"]), int(r["paper_params"]))
@@ -177,7 +177,7 @@ class Evidence:
 
     # prediction and ablations: mean error at a horizon, over the shared windows
     def _mean(self, x) -> Boot:
-        return Boot(x.mean(), (self.windows @ x) / self.windows.sum(axis=1))
+        return Boot(x.mean(), boot_episode_mean(x, *self.windows))
 
     def pred(self, model: str, key: str) -> Boot:
         metric, h = key.split("@")
