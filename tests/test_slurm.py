@@ -60,6 +60,11 @@ def _install():
             pytest.skip(f"SLURM test skipped: `{' '.join(cmd)}` failed: {proc.stderr.strip()[-300:]}")
 
 
+def _munge_answers():
+    """Whether a munged answers on the default socket: a socket file alone may be a dead daemon's."""
+    return subprocess.run(["munge", "-n"], capture_output=True).returncode == 0
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     _install()
@@ -73,14 +78,16 @@ def cluster(tmp_path_factory):
     conf.write_text(SLURM_CONF.format(d=d))
     env = dict(os.environ, SLURM_CONF=str(conf))
     munged = None  # the munged this test starts (in the foreground, in its own process group), if any
-    if not Path("/run/munge/munge.socket.2").exists():
+    if not _munge_answers():  # none runs, or a dead one left its socket behind (munged --force replaces it)
         os.makedirs("/run/munge", exist_ok=True)
         shutil.chown("/run/munge", "munge", "munge")
-        munged = subprocess.Popen(["runuser", "-u", "munge", "--", "/usr/sbin/munged", "--foreground"],
+        munged = subprocess.Popen(["runuser", "-u", "munge", "--", "/usr/sbin/munged", "--foreground", "--force"],
                                   start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.time() + 30
-        while not Path("/run/munge/munge.socket.2").exists() and time.time() < deadline:
-            time.sleep(0.1)
+        while not _munge_answers() and time.time() < deadline:
+            time.sleep(0.2)
+        if not _munge_answers():
+            pytest.fail("munged did not answer within 30 s (`munge -n` failed)")
     subprocess.run(["/usr/sbin/slurmctld", "-f", str(conf)], check=True, env=env)
     subprocess.run(["/usr/sbin/slurmd", "-f", str(conf)], check=True, env=env)
     deadline = time.time() + 60
