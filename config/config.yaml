@@ -126,6 +126,8 @@ train:
   batch: 32                      # windows per step; paper: 256
   pool: 65536                    # fixed pool of training windows; paper: 393,216
   lr: 3.0e-4
+  warmup: 0                      # steps of linear learning-rate warm-up (0: none; the paper names no schedule)
+  decay: none                    # none (constant) or cosine (to 10 % of lr at the last step)
   weight_decay: 0.01             # AdamW's default
   grad_clip: 10.0                # max gradient norm (0: off)
   loss:
@@ -151,12 +153,14 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
           random_fourier]
   device: auto                   # learned cells: auto (cuda if available), cpu or cuda
   planner:                       # the one sampling planner of the four learned methods
-    candidates: 64               # paper: 512
-    horizon: 15                  # paper: 45
-    iterations: 2                # paper: 4
+    candidates: 32               # paper: 512 (PROTOCOL 16: the ceiling and cost of each budget tried)
+    horizon: 45                  # the paper's: the twin must turn before it can move where it is going
+    iterations: 3                # paper: 4
     elites: 8                    # paper: 64
     init_std: 0.6
     min_std: 0.05
     effort_weight: 0.01          # weight of sum ||a||^2 against the route's distance still to go [m]
+    noise_beta: 2.0              # sampling noise with power spectrum 1/f^beta along the horizon (iCEM; 0: white)
+    carry_elites: 4              # a round's best sequences kept as candidates of the next (iCEM)
     replan_every: 10             # executed steps per decision; paper: 1 (see paper/PROTOCOL.md)
   overrides: {}                  # per learned method, planner settings for it alone (e.g. {flowmo: {candidates: 128}})

@@ -26,4 +26,5 @@ plan:
     horizon: 45
     iterations: 4
     elites: 64
+    carry_elites: 32             # half the elites, as in the default profile
     replan_every: 1              # receding horizon: replan before every executed action

@@ -33,4 +33,5 @@ plan:                            # 8 methods x 2 boats x 1 task x 2 families = 3
     horizon: 5
     iterations: 1
     elites: 2
+    carry_elites: 1
     replan_every: 5

@@ -172,10 +172,49 @@ def test_los_controllers_reach_their_pinned_floor_and_the_oracle_beats_no_flow(b
         assert n["noflow_los"] < n["pid_los"] < n["estimator_los"], f"the paper's order is lost: {n}"
 
 
-#: Successes of the shared planner with the true simulator as its model (64 x 30 x 3, replanning every 5
-#: steps) on ``_floor_episodes(boat, 1)`` (12 episodes), pinned a little below what it reaches (measured:
-#: twin 6 of 12, square 0 of 3; triangle 12 of 12). The twin's low value is the planner's, not a model's.
-PLANNER_FLOORS = {"twin": 5, "triangle": 11}
+def test_coloured_noise_has_unit_variance_and_holds_commands_along_the_horizon():
+    from flowmo.plan.planner import coloured_noise
+
+    for hp in (15, 44, 45):  # even and odd horizons (the Nyquist coefficient)
+        x = coloured_noise(np.random.default_rng(hp), (4000, 8, hp, 3), 2.0)
+        np.testing.assert_allclose(x.std(axis=(0, 1, 3)), 1.0, atol=0.03)  # every step, the exact scale
+        lag1 = np.corrcoef(x[:, :, :-1].ravel(), x[:, :, 1:].ravel())[0, 1]
+        assert lag1 > 0.7, f"beta = 2 noise must hold a command over several steps: lag-1 correlation {lag1}"
+        assert abs(np.corrcoef(x[..., 0].ravel(), x[..., 1].ravel())[0, 1]) < 0.02, "commands independent"
+        assert abs(x.mean()) < 0.02
+    white = coloured_noise(np.random.default_rng(0), (64, 15, 3), 0.0)
+    np.testing.assert_array_equal(white, np.random.default_rng(0).standard_normal((64, 15, 3)))
+
+
+def test_carried_elites_keep_a_rounds_best_sequence():
+    """With the best sequences carried from round to round, the best cost of a decision never rises."""
+    from flowmo.plan.planner import CEMPlanner, route_cost
+    from flowmo.sim import WORKSPACE
+
+    goals, idx, n_goals = np.array([[[8.0, 8.0]]]), np.array([0]), np.array([1])
+    best = []
+
+    def predict(cand):  # a toy model: the position integrates the first two commands
+        pos = 5.0 + 0.2 * np.cumsum(cand[..., :2], axis=2)
+        poses = np.concatenate([np.full(cand.shape[:2] + (1, 2), 5.0), pos], axis=2) / WORKSPACE
+        cost = route_cost(poses[:, :, 1:] * WORKSPACE, goals, idx, n_goals) + 0.01 * (cand ** 2).sum(axis=(2, 3))
+        best.append(cost.min())
+        return np.concatenate([poses, np.zeros(poses.shape[:3] + (2,))], axis=-1)
+
+    settings = _settings(candidates=16, horizon=10, iterations=6, elites=4, carry_elites=2)
+    planner = CEMPlanner(settings, np.array([False]), rng_for(3, "carry"))
+    for _ in range(5):
+        best.clear()
+        planner.plan(predict, goals, idx, n_goals)
+        assert len(best) == 6 and np.all(np.diff(best) <= 1e-12), best
+        planner.shift(2)
+
+
+#: Successes of the shared planner with the true simulator as its model at the default profile's budget
+#: (32 x 45 x 3, coloured noise, replanning every 10 steps) on ``_floor_episodes(boat, 1)`` (12 episodes),
+#: pinned a little below what it reaches (measured: twin 10 of 12, square 1 of 3; triangle 12 of 12; with the
+#: white-noise sampling of plain CEM at 64 x 15 x 2 the twin reached 30 % of the grid's episodes).
+PLANNER_FLOORS = {"twin": 9, "triangle": 11}
 
 
 @pytest.mark.parametrize("boat", BOATS)
@@ -184,8 +223,8 @@ def test_sampling_planner_with_the_true_simulator_reaches_its_floor(boat):
     from flowmo.plan.oracle import run_oracle_planned
 
     insts, params, flows = _floor_episodes(boat, 1)
-    settings = _settings(candidates=64, horizon=30, iterations=3, elites=8)
-    res = run_oracle_planned(boat, insts, params, flows, settings, 5, rng_for(2, "floor", boat), 0.1, 2)
+    replan_every = default_config()["plan"]["planner"]["replan_every"]
+    res = run_oracle_planned(boat, insts, params, flows, _settings(), replan_every, rng_for(2, "floor", boat), 0.1, 2)
     assert res["success"].sum() >= PLANNER_FLOORS[boat], res["success"].reshape(len(TASKS), -1)
     assert np.all(np.abs(res["actions"]) <= 1.0)
     if boat == "twin":
@@ -348,6 +387,9 @@ def test_planner_config_is_checked():
         validate(cfg)
     cfg = _plan_cfg(replan_every=6)
     with pytest.raises(ConfigError, match="plan.planner.replan_every"):
+        validate(cfg)
+    cfg = _plan_cfg(carry_elites=3)  # of 2 elites
+    with pytest.raises(ConfigError, match="plan.planner.carry_elites"):
         validate(cfg)
     cfg = _plan_cfg()
     cfg["plan"]["overrides"] = {"lewm": {"candidates": 1}}

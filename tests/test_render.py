@@ -135,12 +135,12 @@ def test_heading_is_visible(boat, size):
         _, mark = coverages(a.astype(np.float64), boat)
         mark = np.clip(mark, 0, None)
         off = np.array([(mark * (x - 5.1)).sum(), (mark * (y - 4.9)).sum()]) / mark.sum() * scale
-        assert off @ heading > 0.15 * scale and abs(off @ port) < 0.5 * (off @ heading)
+        assert off @ heading > 0.1 * scale and abs(off @ port) < 0.5 * (off @ heading)  # the bow half's centroid
         if size >= 160:  # the mark is a few pixels across: its pixels show the mark colour itself
             marked = np.linalg.norm(a - MARK, axis=-1) < 40
             assert marked.sum() >= 3
             off = np.array([x[marked].mean() - 5.1, y[marked].mean() - 4.9]) * scale
-            assert off @ heading > 0.15 * scale and abs(off @ port) < 0.5 * (off @ heading)
+            assert off @ heading > 0.1 * scale and abs(off @ port) < 0.5 * (off @ heading)
 
 
 @pytest.mark.parametrize("boat", BOATS)

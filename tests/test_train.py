@@ -15,7 +15,7 @@ import yaml
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset
 from flowmo.models import MODELS
-from flowmo.train import CheckpointError, TrainingError, load_model, pose_losses, train
+from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose_losses, train
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +90,16 @@ def test_trained_models_beat_the_centre_predictor_on_held_out_windows(held_out):
     err = held_out
     for m in MODELS:
         assert err[m] < 0.7 * err["centre"], f"{m}: {err[m]:.4f} is not clearly below the centre's {err['centre']:.4f}"
+
+
+def test_learning_rate_warms_up_then_follows_its_cosine_to_a_tenth():
+    tc = {"lr": 1e-3, "warmup": 10, "decay": "cosine", "steps": 111}
+    lrs = np.array([lr_at(k, tc) for k in range(111)])
+    np.testing.assert_allclose(lrs[:10], 1e-3 * np.arange(1, 11) / 10)  # linear, reaching lr at step 9
+    assert lrs[10] == pytest.approx(1e-3) and lrs[-1] == pytest.approx(1e-4)
+    assert np.all(np.diff(lrs[10:]) < 0), "the cosine decays monotonically"
+    assert lrs[60] == pytest.approx(0.55e-3, rel=1e-3), "half way down the cosine: the mean of lr and lr / 10"
+    assert {lr_at(k, {**tc, "warmup": 0, "decay": "none"}) for k in range(111)} == {1e-3}, "constant, exactly"
 
 
 def test_training_is_deterministic(cfg, data_dir, tmp_path):

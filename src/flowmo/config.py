@@ -147,6 +147,10 @@ def _check_semantics(cfg: dict) -> None:
         if settings["elites"] > settings["candidates"]:
             raise ConfigError(f"config key {where}.elites: {settings['elites']} elites of only "
                               f"{settings['candidates']} candidates")
+        if settings["carry_elites"] > min(settings["elites"], settings["candidates"] - 1):
+            raise ConfigError(f"config key {where}.carry_elites: {settings['carry_elites']} carried sequences, "
+                              f"more than the {settings['elites']} elites or the {settings['candidates']} - 1 "
+                              f"candidates beside the incumbent")
         if settings["replan_every"] > settings["horizon"]:
             raise ConfigError(f"config key {where}.replan_every: {settings['replan_every']} executed steps "
                               f"exceed the planned horizon ({settings['horizon']})")

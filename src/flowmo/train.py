@@ -25,6 +25,7 @@ import functools
 import hashlib
 import io
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -87,6 +88,17 @@ def total_loss(terms: dict, aux: dict, w: dict) -> torch.Tensor:
     if "kl" in aux:
         loss = loss + w["kl"] * aux["kl"]
     return loss
+
+
+def lr_at(step: int, tc: dict) -> float:
+    """The learning rate of training step ``step`` (0-based) from the ``train`` section: a linear warm-up over
+    ``warmup`` steps to ``lr``, then ``lr`` (``decay: none``) or a cosine down to 10 % of it at the last step."""
+    lr, warmup, steps = float(tc["lr"]), int(tc["warmup"]), int(tc["steps"])
+    if step < warmup:
+        return lr * (step + 1) / warmup
+    if tc["decay"] == "cosine":
+        return lr * (0.1 + 0.45 * (1.0 + math.cos(math.pi * (step - warmup) / max(1, steps - 1 - warmup))))
+    return lr
 
 
 @functools.lru_cache(maxsize=2)
@@ -229,6 +241,8 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     acc = {"loss": 0.0, "rollout": 0.0, "current": 0.0, "delta": 0.0, "kl": 0.0}
     n_acc = 0
     for step in bar:
+        for group in opt.param_groups:
+            group["lr"] = lr_at(step, tc)
         loss, terms, aux = train_step(net, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), w,
                                       tc["grad_clip"], name, step)
         for k, v in (("loss", loss), *terms.items(), ("kl", aux.get("kl_raw", torch.zeros(())))):

@@ -36,6 +36,8 @@ $defs:
       min_std: {type: number, minimum: 0}
       effort_weight: {type: number, minimum: 0}
       replan_every: {type: integer, minimum: 1}
+      noise_beta: {type: number, minimum: 0}
+      carry_elites: {type: integer, minimum: 0}
   boat_ranges:
     type: object
     additionalProperties: false
@@ -256,12 +258,16 @@ properties:
   train:
     type: object
     additionalProperties: false
-    required: [steps, batch, pool, lr, weight_decay, grad_clip, loss, checkpoint_every, log_every, device]
+    required: [steps, batch, pool, lr, warmup, decay, weight_decay, grad_clip, loss, checkpoint_every, log_every, device]
     properties:
       steps: {type: integer, minimum: 1, description: "AdamW steps"}
       batch: {type: integer, minimum: 1, description: "windows per step"}
       pool: {type: integer, minimum: 1, description: "fixed pool of training windows"}
       lr: {type: number, exclusiveMinimum: 0}
+      warmup: {type: integer, minimum: 0, description: "steps of linear learning-rate warm-up from lr / warmup to lr"}
+      decay:
+        description: "after the warm-up: constant lr (none) or a cosine from lr down to 10 % of it at the last step"
+        enum: [none, cosine]
       weight_decay: {type: number, minimum: 0}
       grad_clip: {type: number, minimum: 0, description: "max gradient norm; 0 turns clipping off"}
       loss:
@@ -316,7 +322,8 @@ properties:
         description: the shared sampling planner (cross-entropy method) of the four learned methods
         type: object
         additionalProperties: false
-        required: [candidates, horizon, iterations, elites, init_std, min_std, effort_weight, replan_every]
+        required: [candidates, horizon, iterations, elites, init_std, min_std, effort_weight, replan_every,
+                   noise_beta, carry_elites]
         properties:
           candidates: {type: integer, minimum: 2, description: "action sequences per refinement round"}
           horizon: {type: integer, minimum: 1, description: "planned steps"}
@@ -326,6 +333,11 @@ properties:
           min_std: {type: number, minimum: 0, description: "floor of the refitted standard deviation"}
           effort_weight: {type: number, minimum: 0, description: "weight of sum ||a||^2 in the route cost"}
           replan_every: {type: integer, minimum: 1, description: "executed steps per decision (1: replan every step)"}
+          noise_beta:
+            type: number
+            minimum: 0
+            description: "exponent of the sampling noise's power spectrum 1/f^beta along the horizon (0: white, plain CEM; 2: iCEM's coloured noise)"
+          carry_elites: {type: integer, minimum: 0, description: "best sequences of a round kept as candidates of the next (iCEM)"}
       overrides:
         description: >
           per learned method, planner settings that replace the shared ones for that method only (empty in

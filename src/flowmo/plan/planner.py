@@ -9,6 +9,14 @@ at 0; the mean itself is always one of the candidates), refitting mean and
 standard deviation to the ``elites`` lowest-cost sequences.  The next
 decision warm-starts from the mean shifted by the executed steps.
 
+Sampling as in iCEM (Pinneri et al. 2020), for every learned method alike:
+the noise along the horizon is coloured, with power spectrum 1/f^beta
+(``noise_beta``; 0 is the white noise of plain CEM), so a sequence holds a
+command long enough to turn and thrust, where white noise averaged over a
+few elites cancels to near-zero commands; and the ``carry_elites`` best
+sequences of a round are candidates of the next, so a round never loses
+its best.  paper/PROTOCOL.md, section 16, has the measurements.
+
 Route-aware cost of a predicted trajectory (positions in metres), summed
 over the predicted steps: the distance still to go along the route, i.e.
 the distance to the candidate's active goal plus the route length from that
@@ -39,6 +47,33 @@ class PlannerSettings:
     init_std: float
     min_std: float
     effort_weight: float
+    noise_beta: float = 0.0
+    carry_elites: int = 0
+
+
+def coloured_noise(rng: np.random.Generator, shape: tuple, beta: float) -> np.ndarray:
+    """Gaussian noise of ``shape`` (..., Hp, 3), unit variance per step, with power spectrum 1/f^beta along
+    the horizon (axis -2); beta = 0 is white noise, drawn exactly as ``rng.standard_normal(shape)``.
+
+    Drawn in the frequency domain: independent complex Gaussian coefficients at the real FFT's
+    frequencies f = k / Hp, scaled by f^(-beta/2) (the zero frequency by that of the lowest, 1 / Hp), and
+    transformed back; the result is divided by its exact per-step standard deviation.
+    """
+    if beta == 0:
+        return rng.standard_normal(shape)
+    *lead, Hp, d = shape
+    f = np.fft.rfftfreq(Hp)
+    f[0] = 1.0 / Hp
+    amp = f ** (-beta / 2.0)
+    real = np.zeros(f.size, dtype=bool)  # coefficients a real signal has real: zero frequency and Nyquist
+    real[0] = True
+    real[-1] |= Hp % 2 == 0
+    coef = amp * (rng.standard_normal((*lead, d, f.size)) + 1j * np.where(real, 0.0, rng.standard_normal(
+        (*lead, d, f.size))))
+    x = np.fft.irfft(coef, n=Hp, axis=-1)
+    # the exact variance of every step: a real coefficient adds amp^2 / Hp^2, a complex one 4 amp^2 / Hp^2
+    var = (np.where(real, 1.0, 4.0) * amp ** 2).sum() / Hp ** 2
+    return np.swapaxes(x / np.sqrt(var), -1, -2)
 
 
 def route_cost(pos: np.ndarray, goals: np.ndarray, idx: np.ndarray, n_goals: np.ndarray) -> np.ndarray:
@@ -78,10 +113,13 @@ class CEMPlanner:
         E, Hp = self.mean.shape[:2]
         std = np.full((E, Hp, 3), s.init_std)
         mean = self.mean
+        carried = None
         for _ in range(s.iterations):
-            noise = self.rng.standard_normal((E, s.candidates, Hp, 3))
+            noise = coloured_noise(self.rng, (E, s.candidates, Hp, 3), s.noise_beta)
             cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
             cand[:, 0] = mean  # keep the incumbent
+            if carried is not None:  # and the previous round's best
+                cand[:, 1:1 + carried.shape[1]] = carried
             cand[self.twin, :, :, 2] = 0.0
             poses = predict(cand)
             pos = poses[:, :, 1:, :2] * WORKSPACE
@@ -89,6 +127,7 @@ class CEMPlanner:
             cost += s.effort_weight * (cand ** 2).sum(axis=(2, 3))
             elite = np.argsort(cost, axis=1, kind="stable")[:, : s.elites]
             best = np.take_along_axis(cand, elite[:, :, None, None], axis=1)
+            carried = best[:, : s.carry_elites] if s.carry_elites else None
             mean = best.mean(axis=1)
             std = np.maximum(best.std(axis=1), s.min_std)
         self.mean = mean

@@ -42,7 +42,7 @@ class Morphology:
 
     name: str
     hull: np.ndarray  # (V, 2) convex polygon, counter-clockwise, body frame [m]
-    bow_cut: float  # body x beyond which the hull is painted as the heading mark
+    bow_cut: float  # body x beyond which the hull is painted as the heading mark (0: the bow half, PROTOCOL 7)
     thruster_pos: np.ndarray  # (3, 2) body positions
     thruster_angle: np.ndarray  # (3,) body thrust directions [rad]
     active: np.ndarray  # (3,) 1.0 for a thruster that exists
@@ -66,7 +66,7 @@ MORPHOLOGIES = {
     "twin": Morphology(
         name="twin",
         hull=np.array([[0.35, 0.0], [0.15, 0.15], [-0.35, 0.15], [-0.35, -0.15], [0.15, -0.15]]),
-        bow_cut=0.12,
+        bow_cut=0.0,
         thruster_pos=np.array([[-0.35, 0.10], [-0.35, -0.10], [0.0, 0.0]]),
         thruster_angle=np.array([0.0, 0.0, 0.0]),
         active=np.array([1.0, 1.0, 0.0]),
@@ -74,7 +74,7 @@ MORPHOLOGIES = {
     "triangle": Morphology(
         name="triangle",
         hull=np.array([[0.40, 0.0], [-0.25, 0.30], [-0.25, -0.30]]),
-        bow_cut=0.15,
+        bow_cut=0.0,
         thruster_pos=np.array([[-0.25, 0.20], [-0.25, -0.20], [0.30, 0.0]]),
         thruster_angle=np.array([_SPLAY, -_SPLAY, np.pi / 2]),
         active=np.array([1.0, 1.0, 1.0]),

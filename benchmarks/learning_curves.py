@@ -1,0 +1,103 @@
+"""Learning curves of the world models: held-out pose errors against training step (by hand).
+
+Trains one model exactly as ``flowmo.train.train`` does (the same initialization, sampler, loss and step,
+``flowmo.train.train_step``), at the profile's recipe with the changes given on the command line, and every
+``--every`` steps scores ``--windows`` held-out windows of the test split (the first of the evaluation's
+windows): current-pose error pos@0 (the pose head on the encoded history, h = 0), pos@1, pos@20 and
+heading@1. Needs a generated dataset (``snakemake --cores 2 generate_dataset``). Prints one line per score
+and, with ``--csv``, writes them.
+
+    .venv/bin/python benchmarks/learning_curves.py --model flowmo --steps 600 --every 100
+    .venv/bin/python benchmarks/learning_curves.py --model rssm --size 64 --lr 1e-3 --warmup 100 --decay cosine
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from flowmo.config import REPO_ROOT, load
+from flowmo.data import load_dataset
+from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
+from flowmo.io import write_csv
+from flowmo.models import MODELS, build, model_section
+from flowmo.seeding import int_seed_for
+from flowmo.train import batch_windows, lr_at, train_step
+from flowmo.windows import WindowBatcher, draw_pool, window_index
+
+COLUMNS = ("model", "size", "lr", "warmup", "decay", "batch", "step", "pos0", "pos1", "pos20", "heading1", "wall_s")
+
+
+def score(net, batcher, windows, chunk=256) -> tuple[float, float, float, float]:
+    """Mean pos@0, pos@1, pos@20 [m] and heading@1 [rad] over ``windows``."""
+    net.eval()
+    state, fut, target = encode_all(net, batcher, windows, chunk)
+    pred = rollout_all(net, state, fut, chunk)
+    net.train()
+    pos, head = position_error(pred, target).mean(axis=0), heading_error(pred, target).mean(axis=0)
+    return float(pos[0]), float(pos[1]), float(pos[20]), float(head[1])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", choices=MODELS, required=True)
+    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
+    ap.add_argument("--data", default=str(REPO_ROOT / "results" / "data"), help="folder of the train/test splits")
+    ap.add_argument("--size", type=int, help="render.size (default: the profile's)")
+    ap.add_argument("--lr", type=float, help="train.lr")
+    ap.add_argument("--warmup", type=int, help="train.warmup")
+    ap.add_argument("--decay", choices=["none", "cosine"], help="train.decay")
+    ap.add_argument("--batch", type=int, help="train.batch")
+    ap.add_argument("--steps", type=int, help="train.steps (the cosine's length too)")
+    ap.add_argument("--every", type=int, default=200)
+    ap.add_argument("--windows", type=int, default=256, help="held-out windows scored")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--csv", help="write the scores here")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    cfg = load([REPO_ROOT / "config" / "config.yaml", *args.profile])
+    tc = cfg["train"]
+    for key in ("lr", "warmup", "decay", "batch", "steps"):
+        if getattr(args, key) is not None:
+            tc[key] = getattr(args, key)
+    size = args.size or int(cfg["render"]["size"])
+    horizon = int(cfg["windows"]["horizon"])
+    train_ds = load_dataset(f"{args.data}/train", expect={"split": "train"})
+    test_ds = load_dataset(f"{args.data}/test", expect={"split": "test"})
+    pool = draw_pool(window_index(train_ds.n_episodes, train_ds.steps, horizon), int(tc["pool"]), cfg["seed"],
+                     "train")
+    held_out = eval_windows(test_ds, cfg)[: args.windows]
+    batcher = WindowBatcher(train_ds, horizon, size, "cpu")
+    test_batcher = WindowBatcher(test_ds, horizon, size, "cpu")
+
+    name = args.model
+    torch.manual_seed(int_seed_for(cfg["seed"], "init", name))
+    net = build(name, model_section(cfg, name))
+    opt = torch.optim.AdamW(net.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
+    torch.manual_seed(int_seed_for(cfg["seed"], "train-noise", name))
+    print(f"{name}: {size} px, lr {tc['lr']}, warm-up {tc['warmup']}, decay {tc['decay']}, batch {tc['batch']}, "
+          f"{tc['steps']} steps; {len(held_out)} held-out windows", flush=True)
+    rows, t0 = [], time.perf_counter()
+    for step in range(int(tc["steps"])):
+        for group in opt.param_groups:
+            group["lr"] = lr_at(step, tc)
+        train_step(net, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), tc["loss"],
+                   tc["grad_clip"], name, step)
+        done = step + 1
+        if done % args.every == 0 or done == tc["steps"]:
+            wall = time.perf_counter() - t0
+            pos0, pos1, pos20, head1 = score(net, test_batcher, held_out)
+            rows.append([name, size, tc["lr"], tc["warmup"], tc["decay"], tc["batch"], done,
+                         *(f"{v:.4f}" for v in (pos0, pos1, pos20, head1)), f"{wall:.0f}"])
+            print(f"{name} step {done:5d}: pos@0 {pos0:.3f} m, pos@1 {pos1:.3f} m, pos@20 {pos20:.3f} m, "
+                  f"heading@1 {head1:.3f} rad ({wall:.0f} s training)", flush=True)
+    if args.csv:
+        write_csv(args.csv, COLUMNS, rows)
+    return np.array(rows)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,95 @@
+"""How fast perception can be learned here: the shared encoder and pose head alone, on single frames (by hand).
+
+The reference for the world models' learning curves (issue 15): the shared CoordConv encoder
+(``flowmo.models.layers.Encoder``) and pose head regress the current pose (x/10, y/10, cos psi, sin psi)
+of single frames, drawn at uniform random poses in the workspace, either boat. Prints the held-out position
+error [m] and heading error [rad] (means over 1,024 fixed frames) every ``--every`` steps, and the time.
+
+    .venv/bin/python benchmarks/perception.py                            # 32 px, lr 3e-4, as the default
+    .venv/bin/python benchmarks/perception.py --size 64 --lr 1e-3 --warmup 100 --decay cosine
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+from flowmo.models.layers import Encoder, PoseHead
+from flowmo.render import render
+from flowmo.seeding import int_seed_for, rng_for
+from flowmo.sim import BOATS, MORPHOLOGIES
+from flowmo.train import lr_at
+
+
+def frames(rng, n, size):
+    poses = np.c_[rng.uniform(0.5, 9.5, (n, 2)), rng.uniform(-np.pi, np.pi, n)]
+    boats = rng.integers(0, len(BOATS), n)
+    target = np.c_[poses[:, :2] / 10.0, np.cos(poses[:, 2]), np.sin(poses[:, 2])]
+    return torch.from_numpy(render(poses, boats, size)), torch.tensor(target, dtype=torch.float32)
+
+
+def errors(pred, target):
+    pos = 10.0 * (pred[:, :2] - target[:, :2]).norm(dim=1).mean().item()
+    dpsi = torch.atan2(pred[:, 3], pred[:, 2]) - torch.atan2(target[:, 3], target[:, 2])
+    head = torch.atan2(torch.sin(dpsi), torch.cos(dpsi)).abs().mean().item()
+    return pos, head
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=32)
+    ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--every", type=int, default=250)
+    ap.add_argument("--warmup", type=int, default=0)
+    ap.add_argument("--decay", choices=["none", "cosine"], default="none")
+    ap.add_argument("--pool", type=int, default=2, help="the adaptive pooling's output grid")
+    ap.add_argument("--no-norm", action="store_true", help="without the per-channel GroupNorm in the encoder")
+    ap.add_argument("--norm-layers", type=int, default=4, help="the GroupNorm after the first N convolutions only")
+    ap.add_argument("--bow-cut", type=float, help="body x beyond which the hull is the heading mark, both boats "
+                    "(default: flowmo.sim.vehicles' own)")
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    if args.bow_cut is not None:
+        for boat, m in MORPHOLOGIES.items():
+            MORPHOLOGIES[boat] = dataclasses.replace(m, bow_cut=args.bow_cut)
+    torch.manual_seed(int_seed_for(0, "perception-init"))
+    enc = Encoder(pool=args.pool)
+    if args.no_norm or args.norm_layers < 4:
+        keep = 0 if args.no_norm else args.norm_layers
+        norms = [i for i, m in enumerate(enc.conv) if isinstance(m, nn.GroupNorm)]
+        enc.conv = nn.Sequential(*[m for i, m in enumerate(enc.conv) if i not in norms[keep:]])
+    head = PoseHead(enc.embed)
+    params = [*enc.parameters(), *head.parameters()]
+    opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=0.01)
+    test_x, test_y = frames(rng_for(0, "perception-test"), 1024, args.size)
+    rng = rng_for(0, "perception-train")
+    norm = 0 if args.no_norm else args.norm_layers
+    print(f"size {args.size}, lr {args.lr}, batch {args.batch}, warm-up {args.warmup}, decay {args.decay}, "
+          f"pool {args.pool}, norm {norm} layers, bow cut {args.bow_cut}: "
+          f"{sum(p.numel() for p in params):,} parameters")
+    t0 = time.perf_counter()
+    for step in range(args.steps):
+        for g in opt.param_groups:
+            g["lr"] = lr_at(step, {"lr": args.lr, "warmup": args.warmup, "decay": args.decay, "steps": args.steps})
+        x, y = frames(rng, args.batch, args.size)
+        loss = ((head(enc(x)) - y) ** 2).sum(dim=1).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if (step + 1) % args.every == 0:
+            with torch.no_grad():
+                pos, heading = errors(head(enc(test_x)), test_y)
+            print(f"step {step + 1:5d}: pos {pos:.3f} m, heading {heading:.3f} rad ({time.perf_counter() - t0:.0f} s)",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
