@@ -139,6 +139,8 @@ train:
   checkpoint_every: 100          # steps between resume checkpoints (a multiple of log_every)
   log_every: 10                  # steps per metrics row
   device: auto                   # auto (cuda if available), cpu or cuda
+  micro_batch: auto              # windows per micro-batch (0: the whole batch; auto: halve on CUDA out of memory)
+  precision: fp32                # fp32 (the paper's), tf32 or bf16 (autocast); see paper/PROTOCOL.md section 10
 
 eval:
   windows: 2048                  # held-out windows from test episodes, the same for every model; paper: 16,384

@@ -92,6 +92,64 @@ def test_trained_models_beat_the_centre_predictor_on_held_out_windows(held_out):
         assert err[m] < 0.7 * err["centre"], f"{m}: {err[m]:.4f} is not clearly below the centre's {err['centre']:.4f}"
 
 
+@pytest.mark.parametrize("name", MODELS)
+def test_a_step_in_micro_batches_equals_the_whole_batch_step(name, cfg, data_dir):
+    """Same windows, loss over the whole batch, the same random draws: equal to float tolerance, not bitwise
+    (the micro-batches' gradients are summed in another order)."""
+    from flowmo.data import load_dataset
+    from flowmo.models import build, model_section
+    from flowmo.train import train_step
+    from flowmo.windows import WindowBatcher, window_index
+
+    ds = load_dataset(data_dir)
+    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
+    windows = window_index(ds.n_episodes, ds.steps, cfg["windows"]["horizon"])[::37][:10]
+    results = {}
+    for micro in (0, 3):  # 3: parts of 3, 3, 3 and 1 windows
+        torch.manual_seed(7)
+        net = build(name, model_section(cfg, name))
+        net.train()
+        opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
+        torch.manual_seed(11)
+        loss, terms, aux = train_step(net, opt, batcher, windows, cfg["train"]["loss"], 0.0, name, 0, micro)
+        grads = torch.cat([p.grad.flatten() for p in net.parameters()])
+        weights = torch.cat([p.detach().flatten() for p in net.parameters()])
+        results[micro] = (float(loss), grads, weights, torch.get_rng_state())
+    (loss0, g0, w0, rng0), (loss3, g3, w3, rng3) = results[0], results[3]
+    assert torch.equal(rng0, rng3), "the micro-batches drew the same random numbers as the whole batch"
+    assert loss3 == pytest.approx(loss0, rel=1e-5)
+    atol = 1e-6 * g0.abs().max().item()
+    torch.testing.assert_close(g3, g0, rtol=1e-4, atol=atol)
+    # AdamW's first update is about lr * g / |g|: equal wherever a gradient is clear of the summation noise;
+    # where it is below it (a sign can flip), within the bound of one step, 2 lr
+    clear = g0.abs() > 10 * atol
+    torch.testing.assert_close(w3[clear], w0[clear], rtol=0, atol=1e-6)
+    assert (w3 - w0).abs().max() <= 2e-3 + 1e-6
+
+
+def test_bf16_precision_trains_close_to_fp32_and_a_bad_precision_is_refused(cfg, data_dir, tmp_path):
+    for precision in ("fp32", "bf16"):
+        run("lewm", cfg, data_dir, tmp_path / precision, steps=4, log_every=2, checkpoint_every=2,
+            precision=precision)
+    first32, first16 = (losses(tmp_path / p / "lewm.csv")[0][1] for p in ("fp32", "bf16"))
+    assert first16 != first32, "bf16 autocast changes the arithmetic"
+    assert first16 == pytest.approx(first32, rel=0.05), "but not the loss beyond bf16's precision"
+    with pytest.raises(TrainingError, match="train.precision must be one of"):
+        run("lewm", cfg, data_dir, tmp_path / "bad", steps=2, precision="fp8")
+
+
+def test_out_of_memory_in_training_names_the_setting_to_lower(cfg, data_dir, tmp_path, monkeypatch):
+    import flowmo.train as tr
+
+    def oom(*args, **kwargs):
+        raise torch.OutOfMemoryError("CUDA out of memory. Tried to allocate 20.00 GiB")
+
+    monkeypatch.setattr(tr, "train_step", oom)
+    with pytest.raises(TrainingError, match=r"flowmo: out of memory at training step 0 with micro-batches of 4 "
+                                            r"windows on cpu; set train.micro_batch lower"):
+        run("flowmo", cfg, data_dir, tmp_path, steps=2, micro_batch=4)
+
+
 def test_learning_rate_warms_up_then_follows_its_cosine_to_a_tenth():
     tc = {"lr": 1e-3, "warmup": 10, "decay": "cosine", "steps": 111}
     lrs = np.array([lr_at(k, tc) for k in range(111)])

@@ -21,6 +21,7 @@ uninterrupted run.  A non-finite loss stops the run naming the step.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import io
@@ -62,7 +63,7 @@ def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
         "model": name,
         "arch": model_section(cfg, name),
         "windows": cfg["windows"],
-        "train": {k: v for k, v in cfg["train"].items() if k not in ("device", "log_every")},
+        "train": {k: v for k, v in cfg["train"].items() if k not in ("device", "log_every", "micro_batch")},
         "seed": cfg["seed"],
         "render": cfg["render"],
         "data": {k: v["sha256"] for k, v in sorted(data_manifest["columns"].items())},
@@ -118,24 +119,95 @@ def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int) -> np.ndar
     return out
 
 
-def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0) -> tuple:
+def micro_batches(b: dict, size: int):
+    """``(rows, part)`` for consecutive slices of ``size`` windows of the batch ``b``, each part holding only
+    the distinct frames its windows read (re-indexed); the whole batch as one part when ``size`` covers it."""
+    n = len(b["target"])
+    if size >= n:
+        yield slice(0, n), b
+        return
+    for lo in range(0, n, size):
+        rows = slice(lo, min(lo + size, n))
+        used, index = torch.unique(b["index"][rows], return_inverse=True)
+        yield rows, {"frames": b["frames"][used], "index": index, "hist_actions": b["hist_actions"][rows],
+                     "fut_actions": b["fut_actions"][rows], "target": b["target"][rows]}
+
+
+def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0, micro_batch=0) -> tuple:
     """One AdamW step on a batch of windows; refuses a non-finite loss before touching the weights.
 
-    Returns the loss, its terms and the model's auxiliary terms.
+    ``micro_batch`` > 0 splits the batch into micro-batches of that many windows whose gradients accumulate
+    before the one optimizer step: the same windows, the loss normalized over the whole batch (each part's
+    mean weighed by its share of the windows) and the same random draws (``training_noise``, drawn once for
+    the batch), so the step equals the whole batch's up to the order of floating-point sums. Returns the
+    loss, its terms and the model's auxiliary terms, over the whole batch.
     """
     b = batcher.batch(windows, model.offsets)
-    pred, aux = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
-    terms = pose_losses(pred, b["target"], w)
-    loss = total_loss(terms, aux, w)
-    if not torch.isfinite(loss):
-        detail = {k: float(v.detach()) for k, v in terms.items()}
-        raise TrainingError(f"{name}: loss is {loss.item()} at step {step} (terms: {detail})")
+    n = len(windows)
+    size = n if micro_batch <= 0 else min(int(micro_batch), n)
+    noise = model.training_noise(n, b["fut_actions"].shape[1])
     opt.zero_grad(set_to_none=True)
-    loss.backward()
+    parts = []
+    for rows, part in micro_batches(b, size):
+        pred, aux = model(part["frames"], part["index"], part["hist_actions"], part["fut_actions"],
+                          noise=None if noise is None else noise[rows])
+        terms = pose_losses(pred, part["target"], w)
+        loss = total_loss(terms, aux, w)
+        if not torch.isfinite(loss):
+            opt.zero_grad(set_to_none=True)
+            detail = {k: float(v.detach()) for k, v in terms.items()}
+            raise TrainingError(f"{name}: loss is {loss.item()} at step {step} (terms: {detail})")
+        share = (rows.stop - rows.start) / n
+        (loss if share == 1 else loss * share).backward()
+        parts.append((share, loss.detach(), {k: v.detach() for k, v in terms.items()},
+                      {k: v.detach() for k, v in aux.items()}))
     if grad_clip > 0:
         torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
     opt.step()
-    return loss, terms, aux
+    if len(parts) == 1:
+        return parts[0][1:]
+    weighed = lambda i, k: sum(p[0] * p[i][k] for p in parts)  # noqa: E731
+    return (sum(p[0] * p[1] for p in parts), {k: weighed(2, k) for k in parts[0][2]},
+            {k: weighed(3, k) for k in parts[0][3]})
+
+
+PRECISIONS = ("fp32", "tf32", "bf16")
+
+
+def set_precision(precision: str, device: torch.device):
+    """The autocast context of a training step for ``train.precision``: fp32 (the paper's: nothing changes),
+    tf32 (CUDA matrix products and convolutions in TensorFloat-32; nothing on CPU) or bf16 (the forward
+    pass under bfloat16 autocast; the weights, gradients and optimizer stay fp32)."""
+    if precision not in PRECISIONS:
+        raise TrainingError(f"train.precision must be one of {PRECISIONS}, got {precision!r}")
+    if device.type == "cuda":
+        torch.backends.cuda.matmul.allow_tf32 = precision == "tf32"
+        torch.backends.cudnn.allow_tf32 = precision == "tf32"
+    if precision == "bf16":
+        return functools.partial(torch.autocast, device_type=device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext
+
+
+def fitting_step(net, opt, batcher, windows, tc: dict, name: str, step: int, micro: int, log=print):
+    """``train_step`` in micro-batches of ``micro`` windows; with ``train.micro_batch: auto``, a CUDA
+    out-of-memory error halves them and retries the step from the same random state. Returns the step's
+    result and the micro-batch size that fitted. Any other out-of-memory error stops, naming the setting."""
+    while True:
+        cpu_rng = torch.get_rng_state()
+        cuda_rng = torch.cuda.get_rng_state(batcher.device) if batcher.device.type == "cuda" else None
+        try:
+            return train_step(net, opt, batcher, windows, tc["loss"], tc["grad_clip"], name, step, micro), micro
+        except torch.OutOfMemoryError:
+            opt.zero_grad(set_to_none=True)
+            if tc["micro_batch"] != "auto" or micro == 1 or cuda_rng is None:
+                raise TrainingError(f"{name}: out of memory at training step {step} with micro-batches of {micro} "
+                                    f"windows on {batcher.device}; set train.micro_batch lower (or to auto) or "
+                                    f"train.batch smaller") from None
+            torch.set_rng_state(cpu_rng)
+            torch.cuda.set_rng_state(cuda_rng, batcher.device)
+            torch.cuda.empty_cache()
+            micro = max(1, micro // 2)
+            log(f"{name}: out of CUDA memory at step {step}; micro-batches of {micro} windows from now on")
 
 
 def _save(obj, path: Path) -> None:
@@ -232,7 +304,6 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
         log(f"{name}: resuming from {ckpt_path} at step {start}")
 
     batcher = WindowBatcher(ds, horizon, cfg["render"]["size"], device)
-    w = tc["loss"]
     net.train()
     t0 = time.perf_counter()
     t_last, n_last = t0, 0
@@ -240,11 +311,15 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
                mininterval=5.0, file=sys.stderr)
     acc = {"loss": 0.0, "rollout": 0.0, "current": 0.0, "delta": 0.0, "kl": 0.0}
     n_acc = 0
+    micro = int(tc["batch"]) if tc["micro_batch"] in ("auto", 0) else int(tc["micro_batch"])
+    precision = set_precision(tc["precision"], device)
     for step in bar:
         for group in opt.param_groups:
             group["lr"] = lr_at(step, tc)
-        loss, terms, aux = train_step(net, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), w,
-                                      tc["grad_clip"], name, step)
+        with precision():
+            (loss, terms, aux), micro = fitting_step(net, opt, batcher, batch_windows(pool, step, tc["batch"],
+                                                                                      cfg["seed"]),
+                                                     tc, name, step, micro, log)
         for k, v in (("loss", loss), *terms.items(), ("kl", aux.get("kl_raw", torch.zeros(())))):
             acc[k] += float(v.detach())
         n_acc += 1

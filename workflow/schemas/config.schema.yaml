@@ -258,7 +258,8 @@ properties:
   train:
     type: object
     additionalProperties: false
-    required: [steps, batch, pool, lr, warmup, decay, weight_decay, grad_clip, loss, checkpoint_every, log_every, device]
+    required: [steps, batch, pool, lr, warmup, decay, weight_decay, grad_clip, loss, checkpoint_every, log_every, device,
+               micro_batch, precision]
     properties:
       steps: {type: integer, minimum: 1, description: "AdamW steps"}
       batch: {type: integer, minimum: 1, description: "windows per step"}
@@ -283,6 +284,19 @@ properties:
       checkpoint_every: {type: integer, minimum: 1}
       log_every: {type: integer, minimum: 1}
       device: {enum: [auto, cpu, cuda]}
+      micro_batch:
+        description: >
+          windows per micro-batch of a training step, whose gradients accumulate into one optimizer step (the
+          same optimization as the whole batch, up to the order of sums); 0: the whole batch at once; auto: the
+          whole batch, halved on a CUDA out-of-memory error until it fits (on CPU: the whole batch)
+        oneOf:
+          - {type: integer, minimum: 0}
+          - {const: auto}
+      precision:
+        description: >
+          fp32 (the paper's), tf32 (CUDA matrix products in TensorFloat-32; no effect on CPU) or bf16 (the
+          forward pass under bfloat16 autocast, weights and optimizer in fp32)
+        enum: [fp32, tf32, bf16]
   eval:
     type: object
     additionalProperties: false

@@ -56,7 +56,7 @@ TOLERANCES = {
 #: The config paths on which a claim's value depends (sample sizes aside): its values are comparable with the
 #: paper's only where the run's config equals the paper profile's on all of them.
 _LEARNED = ("sim", "data", "render", "windows", "models", "train.steps", "train.batch", "train.pool", "train.lr",
-            "train.weight_decay", "train.grad_clip", "train.loss")
+            "train.warmup", "train.decay", "train.weight_decay", "train.grad_clip", "train.loss")
 PROTOCOLS = {
     "learned": _LEARNED,
     "planning": (*_LEARNED, "plan.tasks", "plan.flows", "plan.planner", "plan.overrides"),

@@ -37,8 +37,15 @@ class WorldModel(nn.Module):
         """Poses (B, H+1, 4) and auxiliary terms from the latent state under future actions."""
         raise NotImplementedError
 
-    def forward(self, frames, index, hist_actions, fut_actions, context: str = "inferred", perm=None):
+    def forward(self, frames, index, hist_actions, fut_actions, context: str = "inferred", perm=None, noise=None):
+        """``noise``: the windows' rows of ``training_noise`` (models that sample in training read it)."""
         return self.rollout(self.encode(frames, index, hist_actions), fut_actions, context, perm)
+
+    def training_noise(self, batch: int, horizon: int):
+        """The random draws a training step of ``batch`` windows makes, drawn at once as (batch, ...), or None
+        for a deterministic model. Drawn for the whole batch, a micro-batch takes its windows' rows, so a step
+        split into micro-batches uses the generator exactly as the whole batch does."""
+        return None
 
     def _no_context(self, context):
         if context != "inferred":

@@ -52,8 +52,27 @@ class RSSM(WorldModel):
         self.deter, self.stoch = d, s
         self.free_nats = float(cfg["free_nats"])
 
-    def _sample(self, mean, std):
-        return mean + std * torch.randn_like(std) if self.training else mean
+    def training_noise(self, batch: int, horizon: int):
+        """Standard normal draws (batch, 32 + horizon, stoch): one per history and rollout step, in the order
+        (step, window, dimension) in which per-step ``randn`` calls of (batch, stoch) draw them (the same
+        numbers when batch x stoch is a multiple of 16, as it is for every profile)."""
+        p = next(self.parameters())
+        return torch.randn(len(HISTORY) + horizon, batch, self.stoch, device=p.device, dtype=p.dtype).transpose(0, 1)
+
+    def forward(self, frames, index, hist_actions, fut_actions, context="inferred", perm=None, noise=None):
+        self._noise = noise
+        try:
+            return super().forward(frames, index, hist_actions, fut_actions, context, perm)
+        finally:
+            self._noise = None
+
+    def _sample(self, mean, std, k: int):
+        """A draw of step ``k`` (history steps first, then the rollout's): from ``forward``'s noise if given,
+        else fresh; the mean in eval mode."""
+        if not self.training:
+            return mean
+        noise = getattr(self, "_noise", None)
+        return mean + std * (noise[:, k] if noise is not None else torch.randn_like(std))
 
     def encode_embeddings(self, emb, hist_actions):
         B = emb.shape[0]
@@ -65,7 +84,7 @@ class RSSM(WorldModel):
             pm, ps = _gaussian(self.prior_net(h))
             qm, qs = _gaussian(self.post_net(torch.cat([h, emb[:, k]], dim=-1)))
             kls.append(gaussian_kl(qm, qs, pm, ps))
-            s = self._sample(qm, qs)
+            s = self._sample(qm, qs, k)
         kl = torch.stack(kls, dim=1)  # (B, 32)
         return h, s, kl
 
@@ -75,7 +94,7 @@ class RSSM(WorldModel):
         poses = [self.head(torch.cat([h, s], dim=-1))]
         for t in range(fut_actions.shape[1]):
             h = self.cell(torch.cat([s, fut_actions[:, t]], dim=-1), h)
-            s = self._sample(*_gaussian(self.prior_net(h)))
+            s = self._sample(*_gaussian(self.prior_net(h)), len(HISTORY) + t)
             poses.append(self.head(torch.cat([h, s], dim=-1)))
         aux = {"kl": free_bits(kl, self.free_nats), "kl_raw": kl.mean().detach()}
         return torch.stack(poses, dim=1), aux

@@ -68,9 +68,9 @@ def coloured_noise(rng: np.random.Generator, shape: tuple, beta: float) -> np.nd
     real = np.zeros(f.size, dtype=bool)  # coefficients a real signal has real: zero frequency and Nyquist
     real[0] = True
     real[-1] |= Hp % 2 == 0
-    coef = amp * (rng.standard_normal((*lead, d, f.size)) + 1j * np.where(real, 0.0, rng.standard_normal(
-        (*lead, d, f.size))))
-    x = np.fft.irfft(coef, n=Hp, axis=-1)
+    re = rng.standard_normal((*lead, d, f.size))
+    im = np.where(real, 0.0, rng.standard_normal((*lead, d, f.size)))
+    x = np.fft.irfft(amp * (re + 1j * im), n=Hp, axis=-1)
     # the exact variance of every step: a real coefficient adds amp^2 / Hp^2, a complex one 4 amp^2 / Hp^2
     var = (np.where(real, 1.0, 4.0) * amp ** 2).sum() / Hp ** 2
     return np.swapaxes(x / np.sqrt(var), -1, -2)
