@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from flowmo.evaluate import heading_error, position_error
 from flowmo.models.layers import Encoder, PoseHead
 from flowmo.render import render
 from flowmo.seeding import int_seed_for, rng_for
@@ -34,10 +35,9 @@ def frames(rng, n, size):
 
 
 def errors(pred, target):
-    pos = 10.0 * (pred[:, :2] - target[:, :2]).norm(dim=1).mean().item()
-    dpsi = torch.atan2(pred[:, 3], pred[:, 2]) - torch.atan2(target[:, 3], target[:, 2])
-    head = torch.atan2(torch.sin(dpsi), torch.cos(dpsi)).abs().mean().item()
-    return pos, head
+    """Mean position [m] and heading [rad] errors, as the evaluation scores them."""
+    pred, target = pred.double().numpy(), target.double().numpy()
+    return float(position_error(pred, target).mean()), float(heading_error(pred, target).mean())
 
 
 def main():
