@@ -51,6 +51,7 @@ class RSSM(WorldModel):
         self.head = PoseHead(d + s, cfg["head_hidden"])
         self.deter, self.stoch = d, s
         self.free_nats = float(cfg["free_nats"])
+        self._noise = None  # the training step's draws while ``forward`` runs (``training_noise``)
 
     def training_noise(self, batch: int, horizon: int):
         """Standard normal draws (batch, 32 + horizon, stoch): one per history and rollout step, in the order
@@ -71,8 +72,7 @@ class RSSM(WorldModel):
         else fresh; the mean in eval mode."""
         if not self.training:
             return mean
-        noise = getattr(self, "_noise", None)
-        return mean + std * (noise[:, k] if noise is not None else torch.randn_like(std))
+        return mean + std * (self._noise[:, k] if self._noise is not None else torch.randn_like(std))
 
     def encode_embeddings(self, emb, hist_actions):
         B = emb.shape[0]
