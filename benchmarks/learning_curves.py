@@ -1,11 +1,11 @@
 """Learning curves of the world models: held-out pose errors against training step (by hand).
 
-Trains one model exactly as ``flowmo.train.train`` does (the same initialization, sampler, loss and step,
-``flowmo.train.train_step``), at the profile's recipe with the changes given on the command line, and every
-``--every`` steps scores ``--windows`` held-out windows of the test split (the first of the evaluation's
-windows): current-pose error pos@0 (the pose head on the encoded history, h = 0), pos@1, pos@20 and
-heading@1. Needs a generated dataset (``snakemake --cores 2 generate_dataset``). Prints one line per score
-and, with ``--csv``, writes them.
+Trains one model with ``flowmo.train.train`` itself (the same initialization, sampler, loss and step), at
+the profile's recipe with the changes given on the command line, and every ``--every`` steps scores
+``--windows`` held-out windows of the test split (the first of the evaluation's windows): current-pose
+error pos@0 (the pose head on the encoded history, h = 0), pos@1, pos@20 and heading@1. Needs a generated
+dataset (``snakemake --cores 2 results/data/train results/data/test``). Prints one line per score and,
+with ``--csv``, writes them.
 
     .venv/bin/python benchmarks/learning_curves.py --model flowmo --steps 600 --every 100
     .venv/bin/python benchmarks/learning_curves.py --model rssm --size 64 --lr 1e-3 --warmup 100 --decay cosine
@@ -14,6 +14,7 @@ and, with ``--csv``, writes them.
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 
 import numpy as np
@@ -23,10 +24,9 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.data import load_dataset
 from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
 from flowmo.io import write_csv
-from flowmo.models import MODELS, build, model_section
-from flowmo.seeding import int_seed_for
-from flowmo.train import batch_windows, lr_at, train_step
-from flowmo.windows import WindowBatcher, draw_pool, window_index
+from flowmo.models import MODELS
+from flowmo.train import train
+from flowmo.windows import WindowBatcher
 
 COLUMNS = ("model", "size", "lr", "warmup", "decay", "batch", "step", "pos0", "pos1", "pos20", "heading1", "wall_s")
 
@@ -65,35 +65,30 @@ def main():
             tc[key] = getattr(args, key)
     size = args.size or int(cfg["render"]["size"])
     horizon = int(cfg["windows"]["horizon"])
-    train_ds = load_dataset(f"{args.data}/train", expect={"split": "train"})
     test_ds = load_dataset(f"{args.data}/test", expect={"split": "test"})
-    pool = draw_pool(window_index(train_ds.n_episodes, train_ds.steps, horizon), int(tc["pool"]), cfg["seed"],
-                     "train")
     held_out = eval_windows(test_ds, cfg)[: args.windows]
-    batcher = WindowBatcher(train_ds, horizon, size, "cpu")
     test_batcher = WindowBatcher(test_ds, horizon, size, "cpu")
-
+    cfg["render"]["size"] = size
     name = args.model
-    torch.manual_seed(int_seed_for(cfg["seed"], "init", name))
-    net = build(name, model_section(cfg, name))
-    opt = torch.optim.AdamW(net.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
-    torch.manual_seed(int_seed_for(cfg["seed"], "train-noise", name))
     print(f"{name}: {size} px, lr {tc['lr']}, warm-up {tc['warmup']}, decay {tc['decay']}, batch {tc['batch']}, "
           f"{tc['steps']} steps; {len(held_out)} held-out windows", flush=True)
-    rows, t0 = [], time.perf_counter()
-    for step in range(int(tc["steps"])):
-        for group in opt.param_groups:
-            group["lr"] = lr_at(step, tc)
-        train_step(net, opt, batcher, batch_windows(pool, step, tc["batch"], cfg["seed"]), tc["loss"],
-                   tc["grad_clip"], name, step)
-        done = step + 1
-        if done % args.every == 0 or done == tc["steps"]:
-            wall = time.perf_counter() - t0
-            pos0, pos1, pos20, head1 = score(net, test_batcher, held_out)
-            rows.append([name, size, tc["lr"], tc["warmup"], tc["decay"], tc["batch"], done,
-                         *(f"{v:.4f}" for v in (pos0, pos1, pos20, head1)), f"{wall:.0f}"])
-            print(f"{name} step {done:5d}: pos@0 {pos0:.3f} m, pos@1 {pos1:.3f} m, pos@20 {pos20:.3f} m, "
-                  f"heading@1 {head1:.3f} rad ({wall:.0f} s training)", flush=True)
+    rows, clock = [], {"t0": time.perf_counter(), "scoring": 0.0}
+
+    def on_step(done, net):
+        t = time.perf_counter()
+        wall = t - clock["t0"] - clock["scoring"]
+        rng = torch.get_rng_state()
+        pos0, pos1, pos20, head1 = score(net, test_batcher, held_out)
+        torch.set_rng_state(rng)
+        rows.append([name, size, tc["lr"], tc["warmup"], tc["decay"], tc["batch"], done,
+                     *(f"{v:.4f}" for v in (pos0, pos1, pos20, head1)), f"{wall:.0f}"])
+        print(f"{name} step {done:5d}: pos@0 {pos0:.3f} m, pos@1 {pos1:.3f} m, pos@20 {pos20:.3f} m, "
+              f"heading@1 {head1:.3f} rad ({wall:.0f} s training)", flush=True)
+        clock["scoring"] += time.perf_counter() - t
+
+    with tempfile.TemporaryDirectory(prefix="learning_curves-") as tmp:
+        train(name, cfg, f"{args.data}/train", f"{tmp}/{name}.pt", f"{tmp}/metrics.csv", f"{tmp}/ckpt",
+              log=lambda *a: None, every=args.every, on_step=on_step)
     if args.csv:
         write_csv(args.csv, COLUMNS, rows)
     return np.array(rows)

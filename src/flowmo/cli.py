@@ -119,6 +119,15 @@ def main(argv=None) -> int:
     except FlowmoError as e:
         print(f"flowmo {args.verb}: error: {e}", file=sys.stderr)
         return 2
+    except (MemoryError, RuntimeError) as e:  # an out-of-memory error no stage caught: name the settings
+        from flowmo.memory import is_oom
+
+        if not (isinstance(e, MemoryError) or is_oom(e)):
+            raise
+        print(f"flowmo {args.verb}: error: out of memory ({str(e).splitlines()[0][:200]}); lower this stage's "
+              f"batch settings (train.micro_batch, eval.batch, plan.planner.candidates, plan.episodes) or free "
+              f"memory on the device", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -32,6 +32,7 @@ from flowmo.data import load_dataset
 from flowmo.device import resolve_device
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
+from flowmo.memory import in_chunks
 from flowmo.names import MODELS, reported_horizon
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
@@ -92,34 +93,36 @@ def _cat(parts):
     return torch.cat(parts)
 
 
-def encode_all(model, batcher, windows, chunk: int):
+def encode_all(model, batcher, windows, chunk: int, stage: str = "evaluation"):
     """Latent states, future actions and targets (float64 numpy) of all windows, assembled once.
 
-    Chunk by chunk; each chunk renders its distinct frames once.
+    Chunk by chunk (``eval.batch`` windows, fewer after an out-of-memory error); each chunk renders its
+    distinct frames once.
     """
-    states, futs, targets = [], [], []
+    def part(sl):
+        b = batcher.batch(windows[sl], model.offsets)
+        return model.encode(b["frames"], b["index"], b["hist_actions"]), b["fut_actions"], \
+            b["target"].double().cpu().numpy()
+
     with torch.no_grad():
-        for i in range(0, len(windows), chunk):
-            b = batcher.batch(windows[i:i + chunk], model.offsets)
-            states.append(model.encode(b["frames"], b["index"], b["hist_actions"]))
-            futs.append(b["fut_actions"])
-            targets.append(b["target"].double().cpu().numpy())
-    return _cat(states), torch.cat(futs), np.concatenate(targets)
+        parts = in_chunks(part, len(windows), chunk, f"{stage} (encoding windows)", "eval.batch")[0]
+    states, futs, targets = zip(*parts)
+    return _cat(list(states)), torch.cat(futs), np.concatenate(targets)
 
 
-def rollout_all(model, state, fut_actions, chunk: int, context="inferred", perm=None) -> np.ndarray:
-    """Predicted poses (N, H+1, 4) as float64 numpy, chunk by chunk."""
+def rollout_all(model, state, fut_actions, chunk: int, context="inferred", perm=None,
+                stage: str = "evaluation") -> np.ndarray:
+    """Predicted poses (N, H+1, 4) as float64 numpy, chunk by chunk (fewer after an out-of-memory error)."""
     if context == "shuffled":
         z, c = state
         state, context = (z, c[torch.as_tensor(perm)]), "inferred"  # the whole set's derangement
-    preds = []
+
+    def part(sl):
+        sub = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
+        return model.rollout(sub, fut_actions[sl], context=context)[0].double().cpu().numpy()
+
     with torch.no_grad():
-        for i in range(0, len(fut_actions), chunk):
-            sl = slice(i, i + chunk)
-            part = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
-            pred, _ = model.rollout(part, fut_actions[sl], context=context)
-            preds.append(pred.double().cpu().numpy())
-    return np.concatenate(preds)
+        return np.concatenate(in_chunks(part, len(fut_actions), chunk, f"{stage} (rollouts)", "eval.batch")[0])
 
 
 METRICS = (("position", position_error), ("heading", heading_error))

@@ -82,7 +82,7 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
     rows = []
     for name, path in model_files.items():
         net = eval_model(cfg, name, path, batcher)
-        state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]))[0]
+        state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]), stage=f"probes of {name}")[0]
         for fname, x in features(name, state).items():
             for tname in TARGETS:
                 y = targets[tname].reshape(len(windows), -1)

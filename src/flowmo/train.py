@@ -39,6 +39,7 @@ from flowmo.data import load_dataset
 from flowmo.device import describe_device, resolve_device
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, write_csv
+from flowmo.memory import auto_micro_batch, is_oom
 from flowmo.models import MODELS, build, model_section, n_params
 from flowmo.seeding import int_seed_for, rng_for
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, window_index
@@ -188,16 +189,28 @@ def set_precision(precision: str, device: torch.device):
     return contextlib.nullcontext
 
 
+def micro_batch_for(tc: dict, net, size: int, arch: dict, device) -> int:
+    """The micro-batch a run starts with: ``train.micro_batch`` N (0: the whole batch), or with ``auto`` the
+    largest power-of-two share of the batch whose estimated memory fits the device (``flowmo.memory``)."""
+    batch = int(tc["batch"])
+    if tc["micro_batch"] != "auto":
+        return batch if int(tc["micro_batch"]) <= 0 else min(batch, int(tc["micro_batch"]))
+    return auto_micro_batch(batch, len(net.offsets), size, arch["channels"], device)
+
+
 def fitting_step(net, opt, batcher, windows, tc: dict, name: str, step: int, micro: int, log=print):
     """``train_step`` in micro-batches of ``micro`` windows; with ``train.micro_batch: auto``, a CUDA
     out-of-memory error halves them and retries the step from the same random state. Returns the step's
-    result and the micro-batch size that fitted. Any other out-of-memory error stops, naming the setting."""
+    result and the micro-batch size that fitted. Any other out-of-memory error (the CPU allocator's too)
+    stops, naming the setting."""
     while True:
         cpu_rng = torch.get_rng_state()
         cuda_rng = torch.cuda.get_rng_state(batcher.device) if batcher.device.type == "cuda" else None
         try:
             return train_step(net, opt, batcher, windows, tc["loss"], tc["grad_clip"], name, step, micro), micro
-        except torch.OutOfMemoryError:
+        except (torch.OutOfMemoryError, RuntimeError) as e:
+            if not is_oom(e):
+                raise
             opt.zero_grad(set_to_none=True)
             if tc["micro_batch"] != "auto" or micro == 1 or cuda_rng is None:
                 raise TrainingError(f"{name}: out of memory at training step {step} with micro-batches of {micro} "
@@ -266,10 +279,12 @@ def load_model(path, expect_model: str, cfg: dict, device="cpu"):
     return model.to(device).eval(), obj
 
 
-def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print) -> dict:
+def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print, every=0, on_step=None) -> dict:
     """Train ``model`` on the training dataset ``data``; write ``model_file`` and its ``metrics`` CSV atomically.
 
-    Resume checkpoints go to the folder ``checkpoints``.
+    Resume checkpoints go to the folder ``checkpoints``. ``on_step(done, net)``, if given, is called after
+    every ``every``-th step and the last (``benchmarks/learning_curves.py`` scores held-out windows there);
+    it must leave the network in training mode and the torch generator as it found it.
     """
     name = model  # the model's name; ``net`` is the network
     if name not in MODELS:
@@ -311,7 +326,9 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
                mininterval=5.0, file=sys.stderr)
     acc = {"loss": 0.0, "rollout": 0.0, "current": 0.0, "delta": 0.0, "kl": 0.0}
     n_acc = 0
-    micro = int(tc["batch"]) if tc["micro_batch"] in ("auto", 0) else int(tc["micro_batch"])
+    micro = micro_batch_for(tc, net, int(cfg["render"]["size"]), model_section(cfg, name), device)
+    if micro < int(tc["batch"]):
+        log(f"{name}: micro-batches of {micro} windows (train.micro_batch: {tc['micro_batch']})")
     precision = set_precision(tc["precision"], device)
     for step in bar:
         for group in opt.param_groups:
@@ -333,6 +350,8 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
             t_last, n_last = now, done - start
             acc = dict.fromkeys(acc, 0.0)
             n_acc = 0
+        if on_step is not None and (done % every == 0 or done == tc["steps"]):
+            on_step(done, net)
         if done % tc["checkpoint_every"] == 0 and done < tc["steps"]:
             ck = {"format": CKPT_FORMAT, "version": VERSION, "model": name, "fingerprint": fp, "step": done,
                   "model_state": net.state_dict(), "optim_state": opt.state_dict(),

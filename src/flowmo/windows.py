@@ -56,9 +56,13 @@ def pose_targets(states: np.ndarray) -> np.ndarray:
 
 
 class WindowBatcher:
-    """Assembles batches of windows from a dataset: frames rendered once per batch, actions, targets."""
+    """Assembles batches of windows from a dataset: frames rendered once per batch, actions, targets.
 
-    def __init__(self, dataset, horizon: int, size: int, device="cpu"):
+    On the CPU with numpy gathers; on a CUDA device (or with ``gather_on_device``) with torch on the
+    device, from a copy of the split's states and actions there: the same tensors, no host round trip.
+    """
+
+    def __init__(self, dataset, horizon: int, size: int, device="cpu", gather_on_device: bool | None = None):
         self.states = dataset["states"]
         self.actions = dataset["actions"]
         self.boat = dataset["boat"].astype(np.int64)
@@ -68,9 +72,17 @@ class WindowBatcher:
         self.device = torch.device(device)
         if valid_times(self.steps, self.horizon).size == 0:
             raise ValueError(f"dataset episodes of {self.steps} steps are too short for horizon {horizon}")
+        self.on_device = None
+        if gather_on_device is None:
+            gather_on_device = self.device.type != "cpu"
+        if gather_on_device:  # the split's states and actions live on the device (tens of MB at most)
+            self.on_device = {k: torch.as_tensor(np.ascontiguousarray(v), device=self.device)
+                              for k, v in (("states", self.states), ("actions", self.actions), ("boat", self.boat))}
 
     def batch(self, windows: np.ndarray, offsets) -> dict:
         """Tensors for (B, 2) (episode, t) windows and a model's frame ``offsets``."""
+        if self.on_device is not None:
+            return self._batch_on_device(windows, offsets)
         ep, t = windows[:, 0], windows[:, 1]
         offsets = np.asarray(offsets, dtype=np.int64)
         frame_t = t[:, None] + offsets[None, :]  # (B, K)
@@ -78,10 +90,7 @@ class WindowBatcher:
         uniq, inverse = np.unique(key, return_inverse=True)
         u_ep, u_t = uniq // (self.steps + 1), uniq % (self.steps + 1)
         poses = self.states[u_ep, u_t, :3]
-        if self.device.type == "cpu":
-            frames = torch.from_numpy(render(poses, self.boat[u_ep], self.size))
-        else:
-            frames = render(torch.as_tensor(poses, device=self.device), self.boat[u_ep], self.size)
+        frames = torch.from_numpy(render(poses, self.boat[u_ep], self.size)).to(self.device)
         hist = self.actions[ep[:, None], t[:, None] + np.arange(-HISTORY, 0)[None, :]]
         fut = self.actions[ep[:, None], t[:, None] + np.arange(self.horizon)[None, :]]
         target = pose_targets(self.states[ep[:, None], t[:, None] + np.arange(self.horizon + 1)[None, :]])
@@ -92,4 +101,29 @@ class WindowBatcher:
             "hist_actions": as_t(hist),
             "fut_actions": as_t(fut),
             "target": as_t(target),
+        }
+
+    def _batch_on_device(self, windows: np.ndarray, offsets) -> dict:
+        """``batch`` on a CUDA device: the same gathers as torch indexing of the device-resident split, the
+        frames rendered there; only the (B, 2) window list crosses from the host."""
+        d = self.on_device
+        w = torch.as_tensor(windows, dtype=torch.int64, device=self.device)
+        ep, t = w[:, 0], w[:, 1]
+        offsets = torch.as_tensor(np.asarray(offsets, dtype=np.int64), device=self.device)
+        key = ep[:, None] * (self.steps + 1) + t[:, None] + offsets[None, :]
+        uniq, inverse = torch.unique(key, return_inverse=True)
+        u_ep, u_t = uniq // (self.steps + 1), uniq % (self.steps + 1)
+        frames = render(d["states"][u_ep, u_t, :3], d["boat"][u_ep], self.size)
+        hist_t = t[:, None] + torch.arange(-HISTORY, 0, device=self.device)[None, :]
+        fut_t = t[:, None] + torch.arange(self.horizon, device=self.device)[None, :]
+        tgt_t = t[:, None] + torch.arange(self.horizon + 1, device=self.device)[None, :]
+        states = d["states"][ep[:, None], tgt_t]
+        target = torch.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE, torch.cos(states[..., 2]),
+                              torch.sin(states[..., 2])], dim=-1)
+        return {
+            "frames": frames,
+            "index": inverse.reshape(key.shape),
+            "hist_actions": d["actions"][ep[:, None], hist_t].float(),
+            "fut_actions": d["actions"][ep[:, None], fut_t].float(),
+            "target": target.float(),
         }

@@ -288,7 +288,8 @@ properties:
         description: >
           windows per micro-batch of a training step, whose gradients accumulate into one optimizer step (the
           same optimization as the whole batch, up to the order of sums); 0: the whole batch at once; auto: the
-          whole batch, halved on a CUDA out-of-memory error until it fits (on CPU: the whole batch)
+          largest power-of-two share of the batch whose estimated step fits the device's available memory
+          (flowmo.memory), halved again on a CUDA out-of-memory error
         oneOf:
           - {type: integer, minimum: 0}
           - {const: auto}

@@ -25,6 +25,13 @@ def mlp(sizes, act=nn.SiLU, out_act=None) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+# Without gradients the encoder runs over at most this many bytes' worth of frames at a time, reckoned at
+# 64 bytes per pixel (about what the float input and the first convolution's output hold per pixel): 1,024
+# frames at 160 px, 16,384 at 32 px (so the default and test profiles' chunks never split). An evaluation
+# chunk of 256 PlaNet/RSSM windows (8,192 frames) at 160 px peaked at 22.1 GB without it (PROTOCOL 19).
+INFERENCE_BYTES = 64 * 160 * 160 * 1024
+
+
 class Encoder(nn.Module):
     """CoordConv encoder: (U, S, S, 3) uint8 frames -> (U, embed) embeddings.
 
@@ -37,8 +44,9 @@ class Encoder(nn.Module):
     and LayerNorm.  The normalization removes each channel's image-wide
     pattern (water and coordinate ramps), so the few pixels of the boat carry
     the signal from the first step (paper/PROTOCOL.md, section 9).  A frame's
-    embedding depends on that frame alone.  The parameter count does not
-    depend on the image size.
+    embedding depends on that frame alone (so inference may take the frames
+    in slices, ``INFERENCE_BYTES``).  The parameter count does not depend on
+    the image size.
     """
 
     def __init__(self, channels=(32, 64, 64, 128), embed: int = 128, pool: int = 2):
@@ -65,6 +73,13 @@ class Encoder(nn.Module):
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != torch.uint8:
             raise ValueError(f"frames must be (U, S, S, 3) uint8, got {tuple(frames.shape)} {frames.dtype}")
+        if not torch.is_grad_enabled():  # inference: frames at a time whose activations stay under a bound
+            per = max(1, INFERENCE_BYTES // (64 * frames.shape[1] * frames.shape[2]))
+            if frames.shape[0] > per:
+                return torch.cat([self._embed(frames[i:i + per]) for i in range(0, frames.shape[0], per)])
+        return self._embed(frames)
+
+    def _embed(self, frames: torch.Tensor) -> torch.Tensor:
         dtype = self.proj.weight.dtype
         x = frames.permute(0, 3, 1, 2).to(dtype) / 255.0
         c = self.coords(frames.shape[1], frames.device, dtype).expand(frames.shape[0], -1, -1, -1)

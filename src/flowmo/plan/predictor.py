@@ -8,7 +8,7 @@ an episode: the history is padded with the first frame's embedding and zero
 actions, which is exact for a boat that starts at rest with idle thrusters,
 as every planning episode does.  Per decision the latent state is computed
 once per episode, then every candidate of every episode is rolled out as one
-batched tensor under ``torch.no_grad()``.
+batched tensor under ``torch.no_grad()`` (in slices, after an out-of-memory error: ``flowmo.memory``).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from flowmo.memory import in_chunks
 from flowmo.render import render
 from flowmo.windows import HISTORY
 
@@ -27,8 +28,9 @@ def _repeat(state, n: int):
 
 
 class ModelPredictor:
-    def __init__(self, model, boats, size: int, device="cpu"):
+    def __init__(self, model, boats, size: int, device="cpu", chunk: int = 0):
         self.model = model.eval()
+        self.chunk = int(chunk)  # candidate rollouts at a time (0: all; fewer after an out-of-memory error)
         self.boats = list(boats)
         self.size = int(size)
         self.device = torch.device(device)
@@ -58,5 +60,15 @@ class ModelPredictor:
             if self._state is None:
                 self._state = self.model.encode_embeddings(self.emb[:, self.cols], self.actions)
             fut = torch.as_tensor(cand.reshape(E * N, Hp, 3), dtype=torch.float32, device=self.device)
-            poses, _ = self.model.rollout(_repeat(self._state, N), fut)
-        return poses.double().cpu().numpy().reshape(E, N, Hp + 1, 4)
+            state = _repeat(self._state, N)
+
+            def part(sl):
+                sub = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
+                return self.model.rollout(sub, fut[sl])[0].double().cpu().numpy()
+
+            parts, fitted = in_chunks(part, E * N, self.chunk or E * N, "planning (candidate rollouts)",
+                                      "plan.planner.candidates or plan.episodes")
+            if fitted < (self.chunk or E * N):
+                self.chunk = fitted  # the next decision starts from the size that fitted
+            poses = np.concatenate(parts)
+        return poses.reshape(E, N, Hp + 1, 4)

@@ -1,0 +1,87 @@
+"""Device tests: what runs on a CUDA device agrees with the CPU (batches, a training step, evaluation).
+
+They run where CUDA is available, and on the CPU when ``FLOWMO_CHECK_DEVICE=cpu`` (as
+``benchmarks/device_check.sh --cpu --tiny`` sets it, inside the suite): then the device-side batch
+assembly (``WindowBatcher(gather_on_device=True)``) runs with torch on the CPU against the numpy path.
+"""
+
+import copy
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from flowmo.config import REPO_ROOT, load
+from flowmo.data import generate_dataset, load_dataset
+from flowmo.evaluate import encode_all, rollout_all
+from flowmo.models import MODELS, build, model_section
+from flowmo.train import train_step
+from flowmo.windows import WindowBatcher, draw_pool, window_index
+
+DEVICE = os.environ.get("FLOWMO_CHECK_DEVICE") or ("cuda" if torch.cuda.is_available() else None)
+pytestmark = pytest.mark.skipif(DEVICE is None, reason="no CUDA device (FLOWMO_CHECK_DEVICE=cpu runs these on CPU)")
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+
+
+@pytest.fixture(scope="module")
+def ds(cfg, tmp_path_factory):
+    c = copy.deepcopy(cfg)
+    c["data"]["train_episodes"] = 6
+    return load_dataset(generate_dataset(c, "train", tmp_path_factory.mktemp("data") / "train", log=lambda m: None))
+
+
+def windows_of(ds, cfg, n=12):
+    w = window_index(ds.n_episodes, ds.steps, int(cfg["windows"]["horizon"]))
+    return draw_pool(w, n, cfg["seed"], "device-test")
+
+
+def batchers(ds, cfg):
+    h, size = int(cfg["windows"]["horizon"]), int(cfg["render"]["size"])
+    return WindowBatcher(ds, h, size, "cpu"), WindowBatcher(ds, h, size, DEVICE, gather_on_device=True)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_batches_assembled_on_the_device_equal_the_hosts(name, cfg, ds):
+    host, dev = batchers(ds, cfg)
+    offsets = build(name, model_section(cfg, name)).offsets
+    w = windows_of(ds, cfg)
+    a, b = host.batch(w, offsets), dev.batch(w, offsets)
+    assert b["frames"].device.type == torch.device(DEVICE).type
+    assert torch.equal(a["frames"], b["frames"].cpu()), "the same frames, rendered once each"
+    assert torch.equal(a["index"], b["index"].cpu())
+    for key in ("hist_actions", "fut_actions"):
+        assert torch.equal(a[key], b[key].cpu()), key
+    torch.testing.assert_close(a["target"], b["target"].cpu(), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["flowmo", "rssm"])
+def test_a_training_step_on_the_device_matches_the_cpus(name, cfg, ds):
+    if name == "rssm" and torch.device(DEVICE).type == "cuda":
+        pytest.skip("the RSSM's sampling noise comes from the device's generator: another draw than the CPU's")
+    w = windows_of(ds, cfg, 8)
+    out = {}
+    for where, batcher in zip(("cpu", "device"), batchers(ds, cfg)):
+        torch.manual_seed(0)
+        net = build(name, model_section(cfg, name)).to(batcher.device)
+        opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
+        torch.manual_seed(1)
+        loss, _, _ = train_step(net, opt, batcher, w, cfg["train"]["loss"], 10.0, name)
+        out[where] = float(loss)
+    assert out["device"] == pytest.approx(out["cpu"], rel=1e-4)
+
+
+def test_evaluation_on_the_device_matches_the_cpus(cfg, ds):
+    w = windows_of(ds, cfg, 16)
+    preds = []
+    for batcher in batchers(ds, cfg):
+        torch.manual_seed(0)
+        net = build("flowmo", model_section(cfg, "flowmo")).to(batcher.device).eval()
+        state, fut, target = encode_all(net, batcher, w, 5)
+        preds.append(rollout_all(net, state, fut, 5))
+    np.testing.assert_allclose(preds[1], preds[0], rtol=0, atol=1e-4)
+
