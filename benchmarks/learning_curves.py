@@ -52,6 +52,7 @@ def main():
     ap.add_argument("--decay", choices=["none", "cosine"], help="train.decay")
     ap.add_argument("--batch", type=int, help="train.batch")
     ap.add_argument("--steps", type=int, help="train.steps (the cosine's length too)")
+    ap.add_argument("--position-scale", type=float, help="train.loss.position_scale [m]")
     ap.add_argument("--every", type=int, default=200)
     ap.add_argument("--windows", type=int, default=256, help="held-out windows scored")
     ap.add_argument("--threads", type=int, default=2)
@@ -63,6 +64,8 @@ def main():
     for key in ("lr", "warmup", "decay", "batch", "steps"):
         if getattr(args, key) is not None:
             tc[key] = getattr(args, key)
+    if args.position_scale:
+        tc["loss"]["position_scale"] = args.position_scale
     size = args.size or int(cfg["render"]["size"])
     horizon = int(cfg["windows"]["horizon"])
     test_ds = load_dataset(f"{args.data}/test", expect={"split": "test"})

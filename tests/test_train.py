@@ -276,3 +276,21 @@ def test_training_refuses_a_test_split(cfg, tmp_path):
 
     with pytest.raises(DatasetError, match="split is 'test', expected 'train'"):
         run("lewm", cfg, test_dir, tmp_path / "out")
+
+
+def test_the_position_scale_weighs_only_position_errors_by_its_inverse_square():
+    g = torch.Generator().manual_seed(0)
+    pred, target = torch.rand(3, 6, 4, generator=g), torch.rand(3, 6, 4, generator=g)
+    w = {"position": 1.0, "heading": 2.0, "position_scale": 10.0}
+    base = pose_losses(pred, target, w)
+    pos_only = torch.cat([pred[..., :2], target[..., 2:]], -1)  # heading exact: only position errors remain
+    head_only = torch.cat([target[..., :2], pred[..., 2:]], -1)
+    for scale in (10.0, 2.887, 5.0):
+        k = (10.0 / scale) ** 2
+        ws = {**w, "position_scale": scale}
+        for key in ("rollout", "current", "delta"):
+            assert pose_losses(pos_only, target, ws)[key] == pytest.approx(k * pose_losses(pos_only, target, w)[key])
+            assert pose_losses(head_only, target, ws)[key] == pytest.approx(pose_losses(head_only, target, w)[key])
+    err = pred - target
+    assert torch.equal(base["current"], err[:, 0].pow(2).sum(-1).mean()), \
+        "10 m (the workspace's side) is the loss on the stored targets, bitwise"

@@ -42,6 +42,7 @@ from flowmo.io import atomic_write_bytes, write_csv
 from flowmo.memory import auto_micro_batch, is_oom
 from flowmo.models import MODELS, build, model_section, n_params
 from flowmo.seeding import int_seed_for, rng_for
+from flowmo.sim import WORKSPACE
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, window_index
 
 MODEL_FORMAT = "flowmo-model"
@@ -73,7 +74,16 @@ def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
 
 
 def pose_losses(pred: torch.Tensor, target: torch.Tensor, w: dict) -> dict:
-    """The loss terms of the module docstring from (B, H+1, 4) predictions and targets."""
+    """The loss terms of the module docstring from (B, H+1, 4) predictions and targets.
+
+    Positions enter the loss in units of ``w["position_scale"]`` metres (10, the workspace's side: y as
+    stored; PROTOCOL 10 on what "normalized" may mean), headings as (cos, sin).
+    """
+    scale = float(w["position_scale"])
+    if scale != WORKSPACE:
+        f = WORKSPACE / scale
+        pred = torch.cat([pred[..., :2] * f, pred[..., 2:]], dim=-1)
+        target = torch.cat([target[..., :2] * f, target[..., 2:]], dim=-1)
     err = pred - target
     rollout = (w["position"] * err[:, 1:, :2].pow(2).sum(-1) + w["heading"] * err[:, 1:, 2:].pow(2).sum(-1))
     dpred = pred[:, 1:] - pred[:, :-1]

@@ -274,13 +274,19 @@ properties:
       loss:
         type: object
         additionalProperties: false
-        required: [position, heading, current, delta, kl]
+        required: [position, heading, current, delta, kl, position_scale]
         properties:
           position: {type: number, minimum: 0}
           heading: {type: number, minimum: 0}
           current: {type: number, minimum: 0}
           delta: {type: number, minimum: 0}
           kl: {type: number, minimum: 0}
+          position_scale:
+            description: >
+              metres per unit of position in the loss: 10 (the workspace's side, positions as x / 10) or their
+              spread (2.887, the standard deviation of a uniform position on [0, 10]); paper/PROTOCOL.md section 10
+            type: number
+            exclusiveMinimum: 0
       checkpoint_every: {type: integer, minimum: 1}
       log_every: {type: integer, minimum: 1}
       device: {enum: [auto, cpu, cuda]}
