@@ -67,7 +67,7 @@ def cuda_peak(device) -> float | None:
     return round(torch.cuda.max_memory_allocated(device) / 2 ** 30, 3) if device.type == "cuda" else None
 
 
-def device_tests(device, tiny: bool) -> dict:
+def device_tests(device) -> dict:
     try:
         import pytest  # noqa: F401
     except ImportError:
@@ -217,7 +217,7 @@ def main():
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="device_check-") as tmp:
         tmp = Path(tmp)
-        step(summary, "device_tests", lambda: device_tests(device, args.tiny))
+        step(summary, "device_tests", lambda: device_tests(device))
         step(summary, "data", lambda: {**su.unit_data(cfg, tmp, "train"),
                                        "test_s": su.unit_data(cfg, tmp, "test")["wall_s"]})
         step(summary, "throughput", lambda: throughput(cfg, tmp, device, steps=3))

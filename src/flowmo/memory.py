@@ -77,11 +77,11 @@ def training_frame_bytes(size: int, channels=(32, 64, 64, 128)) -> int:
     return int(4 * CALIBRATION * (FLOATS_PER_CONV_ELEMENT * conv + FLOATS_PER_PIXEL * size * size))
 
 
-def auto_micro_batch(batch: int, frames_per_window: int, size: int, channels, device, fixed_bytes: int = 0) -> int:
+def auto_micro_batch(batch: int, frames_per_window: int, size: int, channels, device) -> int:
     """``train.micro_batch: auto``: the largest of batch, batch/2, batch/4, ... windows whose estimated step
     (``frames_per_window`` distinct frames per window at most) fits ``HEADROOM`` of the memory available on
-    ``device`` beside ``fixed_bytes``. One window at least: on CUDA, an error at run time still halves."""
-    budget = HEADROOM * available_bytes(device) - fixed_bytes
+    ``device``. One window at least: on CUDA, an error at run time still halves."""
+    budget = HEADROOM * available_bytes(device)
     per_window = frames_per_window * training_frame_bytes(size, channels)
     micro = int(batch)
     while micro > 1 and micro * per_window > budget:
@@ -89,7 +89,7 @@ def auto_micro_batch(batch: int, frames_per_window: int, size: int, channels, de
     return micro
 
 
-def in_chunks(fn, n: int, chunk: int, stage: str, setting: str, log=None) -> tuple[list, int]:
+def in_chunks(fn, n: int, chunk: int, stage: str, setting: str) -> tuple[list, int]:
     """``[fn(slice) ...]`` over ``n`` items in slices of ``chunk``, and the slice size that fitted: it halves
     on out of memory (a caller may start its next call from that size).
 
@@ -103,7 +103,7 @@ def in_chunks(fn, n: int, chunk: int, stage: str, setting: str, log=None) -> tup
         sl = slice(lo, min(lo + size, n))
         try:
             out.append(fn(sl))
-        except (torch.OutOfMemoryError, RuntimeError) as e:
+        except RuntimeError as e:  # torch.OutOfMemoryError is one
             if not is_oom(e):
                 raise
             if torch.cuda.is_available():
@@ -112,8 +112,6 @@ def in_chunks(fn, n: int, chunk: int, stage: str, setting: str, log=None) -> tup
                 raise OutOfMemory(f"{stage}: out of memory with a single item; lower {setting} or free memory "
                                   f"on the device") from None
             size = max(1, size // 2)
-            if log is not None:
-                log(f"{stage}: out of memory; {size} at a time from item {lo} on (lower {setting} to avoid this)")
             continue
         lo = sl.stop
     return out, size

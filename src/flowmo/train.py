@@ -218,7 +218,7 @@ def fitting_step(net, opt, batcher, windows, tc: dict, name: str, step: int, mic
         cuda_rng = torch.cuda.get_rng_state(batcher.device) if batcher.device.type == "cuda" else None
         try:
             return train_step(net, opt, batcher, windows, tc["loss"], tc["grad_clip"], name, step, micro), micro
-        except (torch.OutOfMemoryError, RuntimeError) as e:
+        except RuntimeError as e:  # torch.OutOfMemoryError is one
             if not is_oom(e):
                 raise
             opt.zero_grad(set_to_none=True)

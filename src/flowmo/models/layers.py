@@ -27,7 +27,7 @@ def mlp(sizes, act=nn.SiLU, out_act=None) -> nn.Sequential:
 
 # Without gradients the encoder runs over at most this many bytes' worth of frames at a time, reckoned at
 # 64 bytes per pixel (about what the float input and the first convolution's output hold per pixel): 1,024
-# frames at 160 px, 16,384 at 32 px (so the default and test profiles' chunks never split). An evaluation
+# frames at 160 px, 25,600 at 32 px (so the default and test profiles' chunks never split). An evaluation
 # chunk of 256 PlaNet/RSSM windows (8,192 frames) at 160 px peaked at 22.1 GB without it (PROTOCOL 19).
 INFERENCE_BYTES = 64 * 160 * 160 * 1024
 
