@@ -136,7 +136,7 @@ train:
     current: 1.0                 # current-pose reconstruction
     delta: 0.5                   # motion deltas
     kl: 1.0                      # rssm's KL weight
-    position_scale: 10.0         # metres per unit of position in the loss: the workspace's side (PROTOCOL 10, 18)
+    position_scale: 2.887        # metres per unit of position in the loss: positions standardized, 10 / sqrt(12) (PROTOCOL 10, 18)
   checkpoint_every: 100          # steps between resume checkpoints (a multiple of log_every)
   log_every: 10                  # steps per metrics row
   device: auto                   # auto (cuda if available), cpu or cuda

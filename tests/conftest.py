@@ -22,8 +22,12 @@ def _repo(workdir: Path) -> Path:
 
 
 def snakemake_cmd(workdir: Path, *args) -> list:
+    """A Snakemake run of the checkout copy's workflow in ``workdir``. Its rate limiter is Snakemake's default
+    (100 jobs per 1 s) rather than the workflow profile's 1000 per 10 s: the tests' runs are short, and at a
+    10 s timespan each would wait up to 10 s for its last timer before exiting."""
     snakefile = _repo(workdir) / "workflow" / "Snakefile"
-    return [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), "--cores", "2", *args]
+    return [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), "--cores", "2",
+            "--max-jobs-per-timespan", "100/1s", *args]
 
 
 def snakemake_env(workdir: Path) -> dict:

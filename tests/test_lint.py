@@ -38,6 +38,19 @@ def test_snakemake_lint_reports_nothing(tmp_path):
     assert proc.returncode == 0 and "your workflow is in a good condition" in out, out
 
 
+def test_every_run_reads_the_workflow_profile_and_its_slow_timers(tmp_path):
+    """`snakemake --cores 2 all` with no flag reads workflow/profiles/default, whose rate limiter wakes the
+    scheduler every 10 s rather than every 1 s (README: the scheduler's timers and the two cores)."""
+    import yaml
+
+    profile = REPO_ROOT / "workflow" / "profiles" / "default" / "config.yaml"
+    assert yaml.safe_load(profile.read_text()) == {"max-jobs-per-timespan": "1000/10s"}
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
+                           "-d", str(tmp_path), "--cores", "2", "-n", "all"], capture_output=True, text=True)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "Using workflow specific profile" in out and "profiles/default" in out, out
+
+
 def test_every_rule_has_log_benchmark_and_conda():
     import re
 

@@ -82,10 +82,12 @@ def test_the_trivial_predictors_score_as_they_must(held_out):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not yet: at the test profile's size no model learns to localize the boat within a test's budget. Measured "
-    "(batch 8, held-out squared error, centre 0.104): after 300 steps at lr 3e-4 FlowMo-WM 0.083, LeWorldModel "
-    "0.055, PlaNet/RSSM 0.210, TD-MPC2 0.112; at lr 1e-3 after 200 steps all four 0.11-0.12. This needs the "
-    "perception fix of the default recipe (issue 15); strict, so the day it passes it fails as an XPASS"))
+    "not yet: at the test profile's size not every model learns to localize the boat within a test's budget. "
+    "Measured (batch 8, held-out squared error, centre 0.104, the bar 0.7 x centre = 0.073): after 300 steps at "
+    "lr 3e-4 and position scale 10 FlowMo-WM 0.083, LeWorldModel 0.055, PlaNet/RSSM 0.210, TD-MPC2 0.112; at "
+    "position scale 2.887 (issue 15) FlowMo-WM 0.041, LeWorldModel 0.036, PlaNet/RSSM 0.083, TD-MPC2 0.115, "
+    "113 s of training for the four. TD-MPC2 loses the position in its first transition (paper/PROTOCOL.md "
+    "section 18); strict, so the day it passes it fails as an XPASS"))
 def test_trained_models_beat_the_centre_predictor_on_held_out_windows(held_out):
     err = held_out
     for m in MODELS:

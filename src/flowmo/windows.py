@@ -49,10 +49,12 @@ def draw_pool(windows: np.ndarray, size: int, seed: int, name: str) -> np.ndarra
     return windows[pick]
 
 
-def pose_targets(states: np.ndarray) -> np.ndarray:
-    """Normalized poses (..., 4) = (x/10, y/10, cos psi, sin psi) from states (..., >=3)."""
-    return np.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE,
-                     np.cos(states[..., 2]), np.sin(states[..., 2])], axis=-1)
+def pose_targets(states):
+    """Normalized poses (..., 4) = (x/10, y/10, cos psi, sin psi) from states (..., >=3), a numpy array or a
+    torch tensor (the batcher's gathers on a CUDA device), returned as the same kind."""
+    xp = torch if isinstance(states, torch.Tensor) else np
+    return xp.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE,
+                     xp.cos(states[..., 2]), xp.sin(states[..., 2])], -1)
 
 
 class WindowBatcher:
@@ -117,9 +119,7 @@ class WindowBatcher:
         hist_t = t[:, None] + torch.arange(-HISTORY, 0, device=self.device)[None, :]
         fut_t = t[:, None] + torch.arange(self.horizon, device=self.device)[None, :]
         tgt_t = t[:, None] + torch.arange(self.horizon + 1, device=self.device)[None, :]
-        states = d["states"][ep[:, None], tgt_t]
-        target = torch.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE, torch.cos(states[..., 2]),
-                              torch.sin(states[..., 2])], dim=-1)
+        target = pose_targets(d["states"][ep[:, None], tgt_t])
         return {
             "frames": frames,
             "index": inverse.reshape(key.shape),
