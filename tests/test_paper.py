@@ -73,8 +73,10 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
     body = SOURCE.read_text().split("\\begin{document}", 1)[1]
     used = {m for m in re.findall(r"\\([A-Z][A-Za-z]+)", body) if m in values}
     assert len(used) >= 10, used
-    flat = re.sub(r"\s+", "", text).replace("\u2212", "-")  # math mode prints a minus sign
-    joined = re.sub(r"\s+", "", re.sub(r"-\n", "", text)).replace("\u2212", "-")  # words TeX hyphenated, whole
+    # math mode prints a minus sign, and TeX an apostrophe as a right single quote
+    text = text.replace("\u2212", "-").replace("\u2019", "'")
+    flat = re.sub(r"\s+", "", text)
+    joined = re.sub(r"\s+", "", re.sub(r"-\n", "", text))  # words TeX hyphenated, whole
 
     def printed(value):  # the macro's text as the PDF shows it
         return value.replace("{,}", ",").replace("\\%", "%").replace("$", "").replace(" ", "")
