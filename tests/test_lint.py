@@ -31,9 +31,14 @@ def test_snakefmt_is_clean():
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+def _snakemake(workdir, *args):
+    """The checkout's workflow as a user runs it (the workflow profile included), in ``workdir``."""
+    return subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
+                           "-d", str(workdir), *args], capture_output=True, text=True)
+
+
 def test_snakemake_lint_reports_nothing(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
-                           "-d", str(tmp_path), "--lint"], capture_output=True, text=True)
+    proc = _snakemake(tmp_path, "--lint")
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "your workflow is in a good condition" in out, out
 
@@ -45,8 +50,7 @@ def test_every_run_reads_the_workflow_profile_and_its_slow_timers(tmp_path):
 
     profile = REPO_ROOT / "workflow" / "profiles" / "default" / "config.yaml"
     assert yaml.safe_load(profile.read_text()) == {"max-jobs-per-timespan": "1000/10s"}
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
-                           "-d", str(tmp_path), "--cores", "2", "-n", "all"], capture_output=True, text=True)
+    proc = _snakemake(tmp_path, "--cores", "2", "-n", "all")
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "Using workflow specific profile" in out and "profiles/default" in out, out
 
