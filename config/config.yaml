@@ -118,7 +118,7 @@ models:                          # architectures (parameter counts match the pap
   tdmpc2:
     embed: 128
     latent: 128                  # SimNorm latent, 16 groups of 8
-    hidden: 266                  # fusion and dynamics MLP width
+    hidden: 265                  # fusion and dynamics MLP width
     simnorm_group: 8
 
 train:

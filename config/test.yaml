@@ -12,12 +12,12 @@ render:
 windows:
   horizon: 20
 
-train:
-  steps: 6
-  batch: 4
+train:                           # enough for a model to beat the workspace-centre predictor on held-out
+  steps: 500                     # windows (tests/test_train.py); the tests of the workflow's machinery cut
+  batch: 8                       # it to 6 steps of batch 4 (tests/quick.yaml)
   pool: 256
-  checkpoint_every: 2
-  log_every: 2
+  checkpoint_every: 100
+  log_every: 10
 
 eval:
   windows: 96

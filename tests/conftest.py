@@ -10,6 +10,9 @@ import pytest
 from flowmo.config import REPO_ROOT, default_config
 
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
+#: The test profile with its training cut to a few steps (tests/quick.yaml): for the runs that test the
+#: workflow's machinery rather than what the models learn. As `--configfile` arguments.
+QUICK_PROFILE = (str(TEST_PROFILE), str(Path(__file__).parent / "quick.yaml"))
 
 
 #: A workdir whose run came from a copy of the checkout names that copy in this file.
@@ -64,6 +67,15 @@ def workdir(tmp_path_factory):
     (wd / REPO_MARK).write_text(str(repo))
     proc = snakemake(wd, "all", "--configfile", str(TEST_PROFILE))
     (wd / "run.out").write_text(proc.stdout)
+    return wd
+
+
+@pytest.fixture(scope="session")
+def quick_workdir(tmp_path_factory):
+    """One uninterrupted `snakemake all` of the quick profile (QUICK_PROFILE) from the checkout: the reference
+    that the killed-and-resumed run and the SLURM run must equal byte for byte."""
+    wd = tmp_path_factory.mktemp("quick")
+    snakemake(wd, "all", "--configfile", *QUICK_PROFILE)
     return wd
 
 

@@ -8,7 +8,7 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.data import Dataset, build_episodes
 from flowmo.models import MODELS, PAPER_PARAMS, build, n_params
 from flowmo.models.flowmo import LONG, SHORT
-from flowmo.models.layers import Encoder, SimNorm
+from flowmo.models.layers import Encoder, SimNorm, normed_mlp
 from flowmo.train import model_section
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, pose_targets, valid_times, window_index
 
@@ -163,6 +163,25 @@ def test_free_nats_clamp_binds_below_and_only_below():
     loss.backward()
     assert torch.equal(kl.grad, torch.tensor([[0.0, 0.25], [0.0, 0.25]])), "no gradient where it binds"
     assert free_bits(torch.tensor([2.0, 4.0]), 1.0).item() == pytest.approx(3.0), "above it, the plain mean"
+
+
+def test_tdmpc2_layers_are_td_mpc2s_layer_normalized_logits_into_simnorm(cfg):
+    """TD-MPC2's MLPs: Linear -> LayerNorm -> Mish in every hidden layer, and the encoder and the dynamics end
+    in Linear -> LayerNorm -> SimNorm, so each softmax sees logits of zero mean and unit variance whatever
+    the scale of its input (without the LayerNorm, a large input saturates every group to one-hot)."""
+    net = build("tdmpc2", model_section(cfg, "tdmpc2"))
+    for part, n_in in ((net.fuse, net.fuse[0].in_features), (net.dynamics, net.dynamics[0].in_features)):
+        kinds = [type(m).__name__ for m in part]
+        assert kinds[-3:] == ["Linear", "LayerNorm", "SimNorm"] and kinds[1:3] == ["LayerNorm", "Mish"], kinds
+        x = 1e4 * torch.randn(5, n_in, generator=torch.Generator().manual_seed(0))
+        logits = part[:-1](x)
+        torch.testing.assert_close(logits.mean(-1), torch.zeros(5), atol=1e-4, rtol=0)
+        torch.testing.assert_close(logits.std(-1, unbiased=False), torch.ones(5), atol=1e-3, rtol=0)
+        z = part(x).view(5, -1, 8)
+        torch.testing.assert_close(z.sum(-1), torch.ones(z.shape[:2]))
+        assert z.max() < 0.99, "no group saturated to one-hot"
+    plain = normed_mlp([4, 6, 3])
+    assert [type(m).__name__ for m in plain] == ["Linear", "LayerNorm", "Mish", "Linear"], "no output act: a Linear"
 
 
 def test_simnorm_and_encoder_coordinates():

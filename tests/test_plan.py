@@ -257,8 +257,10 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
     ep, t = 0, 40
     boat = BOATS[int(ds["boat"][ep])]
     pred = ModelPredictor(model, [boat], cfg["render"]["size"])
-    pred.observe(ds["states"][ep, t - HISTORY + 1][None])
-    for k in range(t - HISTORY + 2, t + 1):
+    # from frame t - 32 on, so the 32 actions the predictor holds are a_{t-32..t-1}, the window's history
+    # actions (the first observed frame, t - 32, has no action before it and leaves the history)
+    pred.observe(ds["states"][ep, t - HISTORY][None])
+    for k in range(t - HISTORY + 1, t + 1):
         pred.observe(ds["states"][ep, k][None], ds["actions"][ep, k - 1][None])
     fut = ds["actions"][ep, t:t + 5][None, None]
     b = WindowBatcher(ds, 5, cfg["render"]["size"]).batch(np.array([[ep, t]]), model.offsets)

@@ -5,7 +5,7 @@ import signal
 import subprocess
 import time
 
-from conftest import TEST_PROFILE, snakemake, snakemake_cmd
+from conftest import QUICK_PROFILE, snakemake, snakemake_cmd
 
 #: Outputs compared byte for byte. Logs, benchmarks and the training curves' wall-clock columns
 #: (results/models/*.metrics.csv) record time, not results, and are left out.
@@ -23,7 +23,7 @@ def outputs(root):
 
 def run_until(wd, ready, timeout=240.0):
     """Start `snakemake all`, kill its whole process group (SIGKILL) once ``ready()`` holds; True if killed."""
-    proc = subprocess.Popen(snakemake_cmd(wd, "all", "--configfile", str(TEST_PROFILE)), stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(snakemake_cmd(wd, "all", "--configfile", *QUICK_PROFILE), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     t0 = time.time()
     try:
@@ -40,7 +40,7 @@ def run_until(wd, ready, timeout=240.0):
     return False
 
 
-def test_killed_runs_resume_to_identical_outputs(workdir, tmp_path):
+def test_killed_runs_resume_to_identical_outputs(quick_workdir, tmp_path):
     wd = tmp_path / "killed"
     wd.mkdir()
     checkpoints = wd / "results" / "checkpoints"
@@ -48,13 +48,13 @@ def test_killed_runs_resume_to_identical_outputs(workdir, tmp_path):
     assert run_until(wd, lambda: checkpoints.exists() and any(checkpoints.glob("*.pt"))), "no training was caught"
     assert not (wd / "results" / "plan" / "summary.csv").exists()
     # 2: started again (snakemake's lock is stale after a kill), killed in the middle of the planning grid
-    snakemake(wd, "--unlock", "--configfile", str(TEST_PROFILE))
+    snakemake(wd, "--unlock", "--configfile", *QUICK_PROFILE)
     plan = wd / "results" / "plan"
     assert run_until(wd, lambda: plan.exists() and len(list(plan.rglob("*.csv"))) >= 6), "no planning cell was caught"
     # 3: started again, to completion
-    snakemake(wd, "--unlock", "--configfile", str(TEST_PROFILE))
-    snakemake(wd, "all", "--rerun-incomplete", "--configfile", str(TEST_PROFILE))
-    killed, clean = outputs(wd), outputs(workdir)
+    snakemake(wd, "--unlock", "--configfile", *QUICK_PROFILE)
+    snakemake(wd, "all", "--rerun-incomplete", "--configfile", *QUICK_PROFILE)
+    killed, clean = outputs(wd), outputs(quick_workdir)
     assert set(killed) == set(clean)
     differ = [k for k in clean if killed[k] != clean[k]]
     assert not differ, f"outputs differ after the interrupted runs: {differ}"

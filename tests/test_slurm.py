@@ -2,8 +2,8 @@
 
 The test installs the two packages where they are missing (it needs root and Debian's package registry;
 without either it is skipped, saying why), starts munged, slurmctld and slurmd on this machine, runs the
-test profile through `profiles/slurm` (adapted to a 2-CPU node without GPUs or accounting), and checks the
-outputs equal those of a local run.
+quick test profile (`tests/quick.yaml`) through `profiles/slurm` (adapted to a 2-CPU node without GPUs or
+accounting), and checks the outputs equal those of a local run of it.
 """
 
 import os
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import TEST_PROFILE, snakemake_cmd
+from conftest import QUICK_PROFILE, snakemake_cmd
 from test_resilience import outputs
 
 from flowmo.config import REPO_ROOT
@@ -136,17 +136,17 @@ def local_profile(d):
     return out
 
 
-def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(cluster, workdir, tmp_path):
+def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(cluster, quick_workdir, tmp_path):
     env, d = cluster
     wd = tmp_path / "wd"
     wd.mkdir()
-    cmd = snakemake_cmd(wd, "all", "--configfile", str(TEST_PROFILE), "--profile", str(local_profile(d)))
+    cmd = snakemake_cmd(wd, "all", "--configfile", *QUICK_PROFILE, "--profile", str(local_profile(d)))
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-5000:]
     submissions = {p.relative_to(d / "logs").parts[0] for p in (d / "logs").rglob("*.log")}
     assert {"rule_generate_dataset", "rule_summarize_plan"} <= submissions, "the jobs ran as SLURM jobs"
     assert any(name.startswith("group_") for name in submissions), "grouped jobs went as one submission"
-    slurm, local = outputs(wd), outputs(workdir)
+    slurm, local = outputs(wd), outputs(quick_workdir)
     assert set(slurm) == set(local)
     differ = [k for k in local if slurm[k] != local[k]]
     assert not differ, f"outputs differ between the SLURM and the local run: {differ}"

@@ -3,7 +3,9 @@
 Byte-identical at any thread count: the datasets (the simulator's torch use is elementwise), the rendered
 frames and the LOS cells. Training is not bitwise: torch's CPU kernels split the reductions of a
 convolution's and a matrix product's gradients by thread count, so the float sums round differently; the
-losses agree to 1e-4 relative and the weights within AdamW's step bound, which this test pins.
+losses agree to 1e-4 relative and the weights within AdamW's step bound, which this test pins over the
+quick profile's 6 steps (tests/quick.yaml). Over the test profile's 300 steps such rounding differences
+grow as any two trainings' do, so no bound tighter than "both learn" holds there.
 """
 
 import subprocess
@@ -24,7 +26,7 @@ from flowmo.plan.cell import write_cell
 from flowmo.render import render
 from flowmo.stages import job_config
 from flowmo.train import train
-cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
 data = generate_dataset(cfg, "train", out + "/data", log=lambda m: None)
 states = load_dataset(data)["states"]
 np.save(out + "/frames.npy", render(states[:, ::7, :3].reshape(-1, 3), "twin", 24))
@@ -53,7 +55,7 @@ def test_outputs_at_one_and_two_threads(tmp_path):
     # Adam moves a weight by up to lr (1 - beta1) / sqrt(1 - beta2) per step whatever its gradient's size
     # (Kingma and Ba 2015, sec. 2.1), so a weight whose gradient is near zero can step differently at another
     # thread count: no weight may differ by more than that over the run, and nearly all agree far more closely
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
     bound = cfg["train"]["steps"] * cfg["train"]["lr"] * 0.1 / 0.001 ** 0.5
     diff = torch.cat([(a[k] - b[k]).abs().flatten() for k in a])
     assert 0 < float(diff.max()) <= bound, f"weights differ by up to {float(diff.max()):.2e} (bound {bound:.1e})"

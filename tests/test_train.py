@@ -20,7 +20,9 @@ from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose
 
 @pytest.fixture(scope="module")
 def cfg():
-    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    """The quick profile: these tests train their own short runs (the test profile's trained set is the
+    workflow fixture's, `held_out`)."""
+    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
 
 
 @pytest.fixture(scope="module")
@@ -81,17 +83,23 @@ def test_the_trivial_predictors_score_as_they_must(held_out):
     assert all(np.isfinite(err[m]) for m in MODELS), err
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not yet: at the test profile's size not every model learns to localize the boat within a test's budget. "
-    "Measured (batch 8, held-out squared error, centre 0.104, the bar 0.7 x centre = 0.073): after 300 steps at "
-    "lr 3e-4 and position scale 10 FlowMo-WM 0.083, LeWorldModel 0.055, PlaNet/RSSM 0.210, TD-MPC2 0.112; at "
-    "position scale 2.887 (issue 15) FlowMo-WM 0.041, LeWorldModel 0.036, PlaNet/RSSM 0.083, TD-MPC2 0.115, "
-    "113 s of training for the four. TD-MPC2 loses the position in its first transition (paper/PROTOCOL.md "
-    "section 18); strict, so the day it passes it fails as an XPASS"))
-def test_trained_models_beat_the_centre_predictor_on_held_out_windows(held_out):
+#: Bar: training must take a model's held-out squared position error below 0.7 times the workspace centre's.
+BAR = 0.7
+#: Models that do not yet reach the bar within the test profile's training (strict: the day one does, its
+#: test fails as an XPASS and the mark must go), with what was measured.
+NOT_YET = {"tdmpc2": (
+    "TD-MPC2-style's non-residual SimNorm dynamics carry the position slowly: measured at the test profile "
+    "(centre 0.104, bar 0.073), 0.100 after 300 steps of batch 8, 0.091 after 500 (the test profile), 0.088 "
+    "after 600, 0.086 after 1,200 (its current pose by then 0.024: the rollout loses it), 0.075 after 600 "
+    "steps of batch 16; at 500 the other three pass (paper/PROTOCOL.md section 18, \"TD-MPC2's layers\")")}
+
+
+@pytest.mark.parametrize("name", [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[m]))
+                                  if m in NOT_YET else m for m in MODELS])
+def test_training_beats_the_centre_predictor_on_held_out_windows(name, held_out):
     err = held_out
-    for m in MODELS:
-        assert err[m] < 0.7 * err["centre"], f"{m}: {err[m]:.4f} is not clearly below the centre's {err['centre']:.4f}"
+    assert err[name] < BAR * err["centre"], \
+        f"{name}: {err[name]:.4f} is not clearly below the centre's {err['centre']:.4f} (bar {BAR} x centre)"
 
 
 @pytest.mark.parametrize("name", MODELS)

@@ -25,6 +25,19 @@ def mlp(sizes, act=nn.SiLU, out_act=None) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def normed_mlp(sizes, out_act=None) -> nn.Sequential:
+    """TD-MPC2's MLP: every hidden layer Linear -> LayerNorm -> Mish; the last layer plain Linear, or, given
+    ``out_act``, Linear -> LayerNorm -> ``out_act`` (TD-MPC2's encoder and dynamics end in LayerNorm and
+    SimNorm, so the softmax sees logits of unit scale)."""
+    layers = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        last = i == len(sizes) - 2
+        if not last or out_act is not None:
+            layers += [nn.LayerNorm(sizes[i + 1]), out_act() if last else nn.Mish()]
+    return nn.Sequential(*layers)
+
+
 # Without gradients the encoder runs over at most this many bytes' worth of frames at a time, reckoned at
 # 64 bytes per pixel (about what the float input and the first convolution's output hold per pixel): 1,024
 # frames at 160 px, 25,600 at 32 px (so the default and test profiles' chunks never split). An evaluation

@@ -5,15 +5,19 @@ concatenated and mapped by an MLP to a latent z_t normalized with SimNorm
 (softmax over groups of 8), as TD-MPC2's encoder; the dynamics MLP predicts
 the next latent, again SimNorm-normalized, z_{h+1} = SimNorm(D(z_h, a_h)),
 as TD-MPC2's latent dynamics; the shared pose head reads every z.  No
-separate long-context branch.
+separate long-context branch.  Both MLPs are built as TD-MPC2 builds its own
+(``normed_mlp``: LayerNorm and Mish in the hidden layers, LayerNorm before
+each SimNorm).
 """
 
 from __future__ import annotations
 
+from functools import partial
+
 import torch
 
 from flowmo.models.base import WorldModel
-from flowmo.models.layers import Encoder, PoseHead, SimNorm, mlp
+from flowmo.models.layers import Encoder, PoseHead, SimNorm, normed_mlp
 
 HISTORY = tuple(range(-7, 1))
 
@@ -26,20 +30,20 @@ class TDMPC2(WorldModel):
         self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
         d, w = cfg["latent"], cfg["hidden"]
         k = len(HISTORY)
-        self.fuse = mlp([k * (cfg["embed"] + 3), w, d])
-        self.dynamics = mlp([d + 3, w, w, d])
-        self.simnorm = SimNorm(cfg["simnorm_group"])
+        simnorm = partial(SimNorm, cfg["simnorm_group"])
+        self.fuse = normed_mlp([k * (cfg["embed"] + 3), w, d], out_act=simnorm)
+        self.dynamics = normed_mlp([d + 3, w, w, d], out_act=simnorm)
         self.head = PoseHead(d, cfg["head_hidden"])
 
     def encode_embeddings(self, emb, hist_actions):
         x = torch.cat([emb, hist_actions[:, -len(HISTORY):]], dim=-1).flatten(1)
-        return self.simnorm(self.fuse(x))
+        return self.fuse(x)
 
     def rollout(self, state, fut_actions, context="inferred", perm=None):
         self._no_context(context)
         z = state
         poses = [self.head(z)]
         for h in range(fut_actions.shape[1]):
-            z = self.simnorm(self.dynamics(torch.cat([z, fut_actions[:, h]], dim=-1)))
+            z = self.dynamics(torch.cat([z, fut_actions[:, h]], dim=-1))
             poses.append(self.head(z))
         return torch.stack(poses, dim=1), {}
