@@ -4,8 +4,8 @@ Byte-identical at any thread count: the datasets (the simulator's torch use is e
 frames and the LOS cells. Training is not bitwise: torch's CPU kernels split the reductions of a
 convolution's and a matrix product's gradients by thread count, so the float sums round differently; the
 losses agree to 1e-4 relative and the weights within AdamW's step bound, which this test pins over the
-quick profile's 6 steps (tests/quick.yaml). Over the test profile's 300 steps such rounding differences
-grow as any two trainings' do, so no bound tighter than "both learn" holds there.
+quick profile's 6 steps (tests/quick.yaml), at a hundredth of the test profile's 500 steps of batch 8 (over
+which the rounding differences compound, so its losses need not agree to 1e-4; not measured).
 """
 
 import subprocess
