@@ -12,7 +12,8 @@ from flowmo.config import REPO_ROOT, default_config
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
 #: The test profile with its training cut to a few steps (tests/quick.yaml): for the runs that test the
 #: workflow's machinery rather than what the models learn. As `--configfile` arguments.
-QUICK_PROFILE = (str(TEST_PROFILE), str(Path(__file__).parent / "quick.yaml"))
+QUICK_OVERLAY = Path(__file__).parent / "quick.yaml"
+QUICK_PROFILE = (str(TEST_PROFILE), str(QUICK_OVERLAY))
 
 
 #: A workdir whose run came from a copy of the checkout names that copy in this file.
@@ -24,13 +25,17 @@ def _repo(workdir: Path) -> Path:
     return Path(mark.read_text()) if mark.exists() else REPO_ROOT
 
 
+def snakemake_as_user(workdir: Path, *args) -> list:
+    """Snakemake on the checkout copy's workflow in ``workdir``, as a user runs it (the workflow profile read)."""
+    snakefile = _repo(workdir) / "workflow" / "Snakefile"
+    return [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), *args]
+
+
 def snakemake_cmd(workdir: Path, *args) -> list:
     """A Snakemake run of the checkout copy's workflow in ``workdir``. Its rate limiter is Snakemake's default
     (100 jobs per 1 s) rather than the workflow profile's 1000 per 10 s: the tests' runs are short, and at a
     10 s timespan each would wait up to 10 s for its last timer before exiting."""
-    snakefile = _repo(workdir) / "workflow" / "Snakefile"
-    return [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), "--cores", "2",
-            "--max-jobs-per-timespan", "100/1s", *args]
+    return snakemake_as_user(workdir, "--cores", "2", "--max-jobs-per-timespan", "100/1s", *args)
 
 
 def snakemake_env(workdir: Path) -> dict:

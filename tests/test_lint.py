@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import snakemake_as_user
 
 from flowmo.config import REPO_ROOT
 
@@ -33,8 +34,7 @@ def test_snakefmt_is_clean():
 
 def _snakemake(workdir, *args):
     """The checkout's workflow as a user runs it (the workflow profile included), in ``workdir``."""
-    return subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "workflow" / "Snakefile"),
-                           "-d", str(workdir), *args], capture_output=True, text=True)
+    return subprocess.run(snakemake_as_user(workdir, *args), capture_output=True, text=True)
 
 
 def test_snakemake_lint_reports_nothing(tmp_path):

@@ -8,7 +8,7 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.data import Dataset, build_episodes
 from flowmo.models import MODELS, PAPER_PARAMS, build, n_params
 from flowmo.models.flowmo import LONG, SHORT
-from flowmo.models.layers import Encoder, SimNorm, normed_mlp
+from flowmo.models.layers import Encoder, SimNorm, mlp
 from flowmo.train import model_section
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, pose_targets, valid_times, window_index
 
@@ -180,7 +180,7 @@ def test_tdmpc2_layers_are_td_mpc2s_layer_normalized_logits_into_simnorm(cfg):
         z = part(x).view(5, -1, 8)
         torch.testing.assert_close(z.sum(-1), torch.ones(z.shape[:2]))
         assert z.max() < 0.99, "no group saturated to one-hot"
-    plain = normed_mlp([4, 6, 3])
+    plain = mlp([4, 6, 3], act=torch.nn.Mish, norm=True)
     assert [type(m).__name__ for m in plain] == ["Linear", "LayerNorm", "Mish", "Linear"], "no output act: a Linear"
 
 

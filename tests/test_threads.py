@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 import torch
+from conftest import QUICK_OVERLAY, TEST_PROFILE
 
 from flowmo.config import REPO_ROOT, load
 
@@ -26,7 +27,7 @@ from flowmo.plan.cell import write_cell
 from flowmo.render import render
 from flowmo.stages import job_config
 from flowmo.train import train
-cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
+cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", sys.argv[3]])
 data = generate_dataset(cfg, "train", out + "/data", log=lambda m: None)
 states = load_dataset(data)["states"]
 np.save(out + "/frames.npy", render(states[:, ::7, :3].reshape(-1, 3), "twin", 24))
@@ -41,7 +42,8 @@ def test_outputs_at_one_and_two_threads(tmp_path):
     for threads in (1, 2):  # one after the other: never two 2-thread torch processes side by side
         out = tmp_path / str(threads)
         out.mkdir()
-        proc = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(out)], capture_output=True, text=True)
+        proc = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(out), str(QUICK_OVERLAY)],
+                              capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr[-3000:]
         runs[threads] = out
     one, two = runs[1], runs[2]
@@ -55,7 +57,7 @@ def test_outputs_at_one_and_two_threads(tmp_path):
     # Adam moves a weight by up to lr (1 - beta1) / sqrt(1 - beta2) per step whatever its gradient's size
     # (Kingma and Ba 2015, sec. 2.1), so a weight whose gradient is near zero can step differently at another
     # thread count: no weight may differ by more than that over the run, and nearly all agree far more closely
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
+    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE, QUICK_OVERLAY])
     bound = cfg["train"]["steps"] * cfg["train"]["lr"] * 0.1 / 0.001 ** 0.5
     diff = torch.cat([(a[k] - b[k]).abs().flatten() for k in a])
     assert 0 < float(diff.max()) <= bound, f"weights differ by up to {float(diff.max()):.2e} (bound {bound:.1e})"

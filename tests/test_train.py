@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from conftest import QUICK_OVERLAY, TEST_PROFILE
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset
@@ -22,7 +23,7 @@ from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose
 def cfg():
     """The quick profile: these tests train their own short runs (the test profile's trained set is the
     workflow fixture's, `held_out`)."""
-    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml", REPO_ROOT / "tests/quick.yaml"])
+    return load([REPO_ROOT / "config/config.yaml", TEST_PROFILE, QUICK_OVERLAY])
 
 
 @pytest.fixture(scope="module")

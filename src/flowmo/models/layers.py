@@ -13,28 +13,17 @@ import torch
 from torch import nn
 
 
-def mlp(sizes, act=nn.SiLU, out_act=None) -> nn.Sequential:
-    """Linear layers of the given sizes with ``act`` between them (and ``out_act`` after the last, if any)."""
+def mlp(sizes, act=nn.SiLU, out_act=None, norm=False) -> nn.Sequential:
+    """Linear layers of the given sizes with ``act`` between them (and ``out_act`` after the last, if any).
+
+    ``norm``: a LayerNorm after every Linear that an activation follows, as TD-MPC2 builds its MLPs (its
+    ``NormedLinear``; with ``act=nn.Mish`` and ``out_act`` SimNorm, the softmax sees logits of unit scale)."""
     layers = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-        if i < len(sizes) - 2:
-            layers.append(act())
-    if out_act is not None:
-        layers.append(out_act())
-    return nn.Sequential(*layers)
-
-
-def normed_mlp(sizes, out_act=None) -> nn.Sequential:
-    """TD-MPC2's MLP: every hidden layer Linear -> LayerNorm -> Mish; the last layer plain Linear, or, given
-    ``out_act``, Linear -> LayerNorm -> ``out_act`` (TD-MPC2's encoder and dynamics end in LayerNorm and
-    SimNorm, so the softmax sees logits of unit scale)."""
-    layers = []
-    for i in range(len(sizes) - 1):
-        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-        last = i == len(sizes) - 2
-        if not last or out_act is not None:
-            layers += [nn.LayerNorm(sizes[i + 1]), out_act() if last else nn.Mish()]
+        after = act if i < len(sizes) - 2 else out_act
+        if after is not None:
+            layers += [nn.LayerNorm(sizes[i + 1]), after()] if norm else [after()]
     return nn.Sequential(*layers)
 
 

@@ -6,8 +6,8 @@ concatenated and mapped by an MLP to a latent z_t normalized with SimNorm
 the next latent, again SimNorm-normalized, z_{h+1} = SimNorm(D(z_h, a_h)),
 as TD-MPC2's latent dynamics; the shared pose head reads every z.  No
 separate long-context branch.  Both MLPs are built as TD-MPC2 builds its own
-(``normed_mlp``: LayerNorm and Mish in the hidden layers, LayerNorm before
-each SimNorm).
+(``mlp(..., norm=True)``: LayerNorm and Mish in the hidden layers, LayerNorm
+before each SimNorm).
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from __future__ import annotations
 from functools import partial
 
 import torch
+from torch import nn
 
 from flowmo.models.base import WorldModel
-from flowmo.models.layers import Encoder, PoseHead, SimNorm, normed_mlp
+from flowmo.models.layers import Encoder, PoseHead, SimNorm, mlp
 
 HISTORY = tuple(range(-7, 1))
 
@@ -31,8 +32,8 @@ class TDMPC2(WorldModel):
         d, w = cfg["latent"], cfg["hidden"]
         k = len(HISTORY)
         simnorm = partial(SimNorm, cfg["simnorm_group"])
-        self.fuse = normed_mlp([k * (cfg["embed"] + 3), w, d], out_act=simnorm)
-        self.dynamics = normed_mlp([d + 3, w, w, d], out_act=simnorm)
+        self.fuse = mlp([k * (cfg["embed"] + 3), w, d], act=nn.Mish, out_act=simnorm, norm=True)
+        self.dynamics = mlp([d + 3, w, w, d], act=nn.Mish, out_act=simnorm, norm=True)
         self.head = PoseHead(d, cfg["head_hidden"])
 
     def encode_embeddings(self, emb, hist_actions):
