@@ -63,10 +63,21 @@ def checkout_copy(dst: Path) -> Path:
     return dst
 
 
+#: Set (to anything) by the test of other CPU kernel paths, which reruns the numeric unit tests in a child
+#: pytest: there the tests that need a workflow run skip rather than start one.
+UNIT_ONLY = "FLOWMO_TESTS_UNIT_ONLY"
+
+
+def _skip_in_unit_only_runs():
+    if os.environ.get(UNIT_ONLY):
+        pytest.skip(f"{UNIT_ONLY} is set: this run repeats the numeric unit tests on another kernel path")
+
+
 @pytest.fixture(scope="session")
 def workdir(tmp_path_factory):
     """One uninterrupted `snakemake all` of the test profile, shared by the workflow tests, run from a copy of
     the checkout (so a test may edit the copy's code)."""
+    _skip_in_unit_only_runs()
     repo = checkout_copy(tmp_path_factory.mktemp("checkout"))
     wd = tmp_path_factory.mktemp("workflow")
     (wd / REPO_MARK).write_text(str(repo))
@@ -79,6 +90,7 @@ def workdir(tmp_path_factory):
 def quick_workdir(tmp_path_factory):
     """One uninterrupted `snakemake all` of the quick profile (QUICK_PROFILE) from the checkout: the reference
     that the killed-and-resumed run and the SLURM run must equal byte for byte."""
+    _skip_in_unit_only_runs()
     wd = tmp_path_factory.mktemp("quick")
     snakemake(wd, "all", "--configfile", *QUICK_PROFILE)
     return wd
@@ -92,3 +104,125 @@ def cfg():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+#: float32's unit roundoff, 2^-24: the largest relative error of one correctly rounded operation.
+UNIT_ROUNDOFF_32 = 2.0 ** -24
+
+
+def _flat64(x) -> np.ndarray:
+    """A tensor, an array, a number, or a dict or sequence of them, as one flat float64 array (a dict's values in
+    its key order)."""
+    if isinstance(x, dict):
+        return _flat64(list(x.values()))
+    if isinstance(x, (list, tuple)):
+        return np.concatenate([_flat64(v) for v in x]) if x else np.zeros(0)
+    if hasattr(x, "detach"):
+        x = x.detach().cpu().double().numpy()
+    return np.asarray(x, dtype=np.float64).ravel()
+
+
+def order_tolerance(reference, exact, false_alarm=1e-6, growth=2.0) -> tuple[float, float]:
+    """The largest 2-norm distance to ``exact`` that another summation order of ``reference``'s float32
+    computation may have: ``(tolerance, effective sample size)``. Used by ``assert_order_close``; see there."""
+    from scipy.stats import f as fisher
+
+    r, x = _flat64(reference), _flat64(exact)
+    e2 = (r - x) ** 2
+    floor = UNIT_ROUNDOFF_32 * float(np.sqrt((x ** 2).sum()))
+    if e2.sum() == 0:
+        return floor, 0.0
+    n_eff = float(e2.sum() ** 2 / (e2 ** 2).sum())
+    factor = float(np.sqrt(growth * fisher.ppf(1 - false_alarm, n_eff, n_eff)))
+    return factor * float(np.sqrt(e2.sum())) + floor, n_eff
+
+
+def assert_order_close(variant, reference, exact, what: str, false_alarm=1e-6, growth=2.0):
+    """Assert that ``variant``, a float32 result computed in another order of its sums than ``reference`` (the
+    same float32 computation in the order taken as the reference: the whole batch, one thread, the CPU), is as
+    close to ``exact`` (the same computation in float64) as float32 rounding lets it be. Each may be a tensor, an
+    array, a number, or a dict or list of them (pooled: a model's gradients, say).
+
+    Why no fixed ``rtol``/``atol``: splitting a batch, a thread count, a vector width or another BLAS kernel
+    changes the order of float32 sums, and a sum's rounding error is up to ``n u`` times the sum of its terms'
+    magnitudes (Higham, *Accuracy and Stability of Numerical Algorithms*, 2002, eq. 4.4), not of its result: an
+    element whose terms nearly cancel moves by many times ``rtol`` of itself, and by how much depends on the
+    CPU's kernels. A tolerance read off one machine's run fails on another. The tolerance here is this machine's
+    own float32 rounding of this computation, measured in the same run: the reference order's distance to the
+    float64 result, ``e_r = reference - exact``.
+
+    The derivation. Under the probabilistic model of rounding (Higham 2002, sec. 2.8; Higham and Mary, SIAM J.
+    Sci. Comput. 41, 2019) the rounding errors of the individual operations are independent and of mean zero,
+    so an element's error in either order is a sum of like terms, about normal, with a spread set by the
+    magnitudes summed, which both orders share. Another order changes which terms meet first, and may add
+    roundings (a split batch adds one accumulation per part); ``growth`` = 2 lets the variant's error variance
+    be up to twice the reference's, as if it rounded every operation twice. The squared 2-norms of the two
+    error vectors are then sums of squares of normals of like spreads, and their ratio follows Fisher's F
+    distribution with ``n`` and ``n`` degrees of freedom, ``n`` the effective number of independent errors,
+    estimated from ``e_r`` as ``(sum e_r^2)^2 / sum e_r^4`` (like normal errors give a third of their count, on
+    the safe side; one element that dominates, a near-cancellation, gives about 1). So
+
+        ||variant - exact||_2 <= sqrt(growth * F^-1(1 - false_alarm; n, n)) * ||e_r||_2 + u ||exact||_2
+
+    fails by chance with probability at most ``false_alarm`` (1e-6: about 30 such checks in the suite, so one
+    false failure in some 30,000 runs of it). The last term, float32's storage rounding of the exact result,
+    keeps the bound from being zero where the reference happens to be exact. For a vector of many like errors
+    the factor is near sqrt(2) (1.6 at n = 1,000, 9 at n = 10); for a single number it is huge (9e5 at n = 1:
+    the ratio of two normals is Cauchy-distributed), since one rounding error says little about another, so
+    a single number is best compared pooled with others. A real error (a micro-batch weighed wrongly, a window
+    lost) is some orders of magnitude above the tolerance of a vector.
+
+    What it assumes: the two orders round alike, as splitting a batch, a thread count or a reduction's
+    blocking do, both on the same kernels. A variant that rounds far more often along each chain than its
+    reference (one term after another against numpy's pairwise sum: ten times the error) fails it, rightly:
+    it is less accurate. So the reference is always computed in the same run, on the same kernel path.
+    """
+    v, x = _flat64(variant), _flat64(exact)
+    assert v.shape == x.shape, f"{what}: {v.shape} elements against {x.shape}"
+    tol, n_eff = order_tolerance(reference, exact, false_alarm, growth)
+    dist = float(np.sqrt(((v - x) ** 2).sum()))
+    ref = float(np.sqrt(((_flat64(reference) - x) ** 2).sum()))
+    worst = int(np.argmax(np.abs(v - x))) if v.size else 0
+    assert dist <= tol, (
+        f"{what}: {dist:.3e} from the float64 result (2-norm), above the float32 rounding tolerance {tol:.3e}: "
+        f"the reference order is {ref:.3e} from it over {n_eff:.1f} effective elements; the farthest element, "
+        f"{worst}, is {v[worst]!r} against {x[worst]!r}")
+    return dist, tol
+
+
+class Float64Batches:
+    """A window batcher whose float tensors come as float64: the exact reference of a training step."""
+
+    def __init__(self, batcher):
+        self.batcher = batcher
+
+    def batch(self, windows, offsets):
+        return {k: v.double() if v.is_floating_point() else v for k, v in self.batcher.batch(windows, offsets).items()}
+
+
+def one_step(name, cfg, batcher, windows, micro, exact=False):
+    """One AdamW step of a freshly built model from fixed seeds: its loss with its terms and the model's
+    auxiliary terms, its gradients, updated weights and the generator's state after it. ``exact``: the same
+    step in float64, from the same float32 initial weights and the same random draws (drawn in float32, then
+    widened)."""
+    import torch
+
+    from flowmo.models import build, model_section
+    from flowmo.train import train_step
+
+    torch.manual_seed(7)
+    net = build(name, model_section(cfg, name)).to(batcher.device)
+    net.train()
+    if exact:
+        torch.manual_seed(11)
+        noise = net.training_noise(len(windows), cfg["windows"]["horizon"])
+        net.double()
+        net.training_noise = lambda n, h: None if noise is None else noise.double()
+        batcher = Float64Batches(batcher)
+    opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
+    torch.manual_seed(11)
+    loss, terms, aux = train_step(net, opt, batcher, windows, cfg["train"]["loss"], 0.0, name, 0, micro)
+    scalars = [float(loss), *(float(terms[k]) for k in sorted(terms)), *(float(aux[k]) for k in sorted(aux))]
+    grads = {k: p.grad.detach().cpu().clone() for k, p in net.named_parameters()}
+    weights = {k: p.detach().cpu().clone() for k, p in net.named_parameters()}
+    return scalars, grads, weights, torch.get_rng_state(), opt.param_groups[0]

@@ -11,13 +11,13 @@ import os
 import numpy as np
 import pytest
 import torch
+from conftest import Float64Batches, assert_order_close, one_step
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
 from flowmo.evaluate import encode_all, rollout_all
 from flowmo.models import MODELS, build, model_section
-from flowmo.train import train_step
-from flowmo.windows import WindowBatcher, draw_pool, window_index
+from flowmo.windows import WindowBatcher, draw_pool, pose_targets, window_index
 
 DEVICE = os.environ.get("FLOWMO_CHECK_DEVICE") or ("cuda" if torch.cuda.is_available() else None)
 pytestmark = pytest.mark.skipif(DEVICE is None, reason="no CUDA device (FLOWMO_CHECK_DEVICE=cpu runs these on CPU)")
@@ -56,7 +56,9 @@ def test_batches_assembled_on_the_device_equal_the_hosts(name, cfg, ds):
     assert torch.equal(a["index"], b["index"].cpu())
     for key in ("hist_actions", "fut_actions"):
         assert torch.equal(a[key], b[key].cpu()), key
-    torch.testing.assert_close(a["target"], b["target"].cpu(), rtol=0, atol=1e-6)
+    ep, t = w[:, 0], w[:, 1]  # the targets from the states in float64: the exact reference of both
+    exact = pose_targets(ds["states"][ep[:, None], t[:, None] + np.arange(host.horizon + 1)[None, :]])
+    assert_order_close(b["target"], a["target"], exact, "the pose targets gathered on the device")
 
 
 @pytest.mark.parametrize("name", ["flowmo", "rssm"])
@@ -64,24 +66,22 @@ def test_a_training_step_on_the_device_matches_the_cpus(name, cfg, ds):
     if name == "rssm" and torch.device(DEVICE).type == "cuda":
         pytest.skip("the RSSM's sampling noise comes from the device's generator: another draw than the CPU's")
     w = windows_of(ds, cfg, 8)
-    out = {}
-    for where, batcher in zip(("cpu", "device"), batchers(ds, cfg)):
-        torch.manual_seed(0)
-        net = build(name, model_section(cfg, name)).to(batcher.device)
-        opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
-        torch.manual_seed(1)
-        loss, _, _ = train_step(net, opt, batcher, w, cfg["train"]["loss"], 10.0, name)
-        out[where] = float(loss)
-    assert out["device"] == pytest.approx(out["cpu"], rel=1e-4)
+    host, dev = batchers(ds, cfg)
+    cpu_scalars, cpu_grads, *_ = one_step(name, cfg, host, w, 0)
+    dev_scalars, dev_grads, *_ = one_step(name, cfg, dev, w, 0)
+    exact_scalars, exact_grads, *_ = one_step(name, cfg, host, w, 0, exact=True)
+    assert_order_close(dev_grads, cpu_grads, exact_grads, f"{name}: the gradients on the device")
+    assert_order_close(dev_scalars, cpu_scalars, exact_scalars, f"{name}: the loss and its terms on the device")
 
 
 def test_evaluation_on_the_device_matches_the_cpus(cfg, ds):
     w = windows_of(ds, cfg, 16)
+    host, dev = batchers(ds, cfg)
+    torch.manual_seed(0)
+    net = build("flowmo", model_section(cfg, "flowmo")).eval()
     preds = []
-    for batcher in batchers(ds, cfg):
-        torch.manual_seed(0)
-        net = build("flowmo", model_section(cfg, "flowmo")).to(batcher.device).eval()
-        state, fut, target = encode_all(net, batcher, w, 5)
-        preds.append(rollout_all(net, state, fut, 5))
-    np.testing.assert_allclose(preds[1], preds[0], rtol=0, atol=1e-4)
-
+    for model, batcher in ((copy.deepcopy(net).to(dev.device), dev), (net, host),
+                           (copy.deepcopy(net).double(), Float64Batches(host))):  # the last: the exact reference
+        state, fut, target = encode_all(model, batcher, w, 5)
+        preds.append(rollout_all(model, state, fut, 5))
+    assert_order_close(preds[0], preds[1], preds[2], "the predicted poses on the device")

@@ -1,8 +1,11 @@
 """Memory (flowmo.memory): batches that halve on out of memory, a micro-batch that fits, clear messages."""
 
+import copy
+
 import numpy as np
 import pytest
 import torch
+from conftest import assert_order_close
 
 import flowmo.memory as mem
 from flowmo.memory import OutOfMemory, auto_micro_batch, in_chunks, is_oom, training_frame_bytes
@@ -75,9 +78,13 @@ def test_the_planners_rollouts_split_after_out_of_memory_and_give_the_same_poses
     state = np.zeros((3, 9))
     state[:, :3] = [[2.0, 3.0, 0.1], [5.0, 5.0, -1.0], [7.0, 2.0, 2.5]]
     cand = np.random.default_rng(0).uniform(-1, 1, (3, 6, 10, 3))
-    whole = ModelPredictor(net, ["twin", "triangle", "twin"], 32)
+    boats = ["twin", "triangle", "twin"]
+    whole = ModelPredictor(net, boats, 32)
     whole.observe(state)
     expected = whole(cand)
+    exact = ModelPredictor(copy.deepcopy(net).double(), boats, 32)  # the same rollouts in float64
+    exact.observe(state)
+    exact = exact(cand)
 
     rollout = net.rollout
     sizes = []
@@ -89,9 +96,9 @@ def test_the_planners_rollouts_split_after_out_of_memory_and_give_the_same_poses
         return rollout(state, fut, **kw)
 
     net.rollout = tight
-    split = ModelPredictor(net, ["twin", "triangle", "twin"], 32)
+    split = ModelPredictor(net, boats, 32)
     split.observe(state)
-    np.testing.assert_allclose(split(cand), expected, rtol=0, atol=1e-6)
+    assert_order_close(split(cand), expected, exact, "the split rollouts' poses")
     assert split.chunk == 4 and sizes[:3] == [18, 9, 4], "18 -> 9 -> 4 rows, kept for the next decision"
     split(cand)
     assert sizes[-1] <= 4

@@ -1,9 +1,11 @@
 """Planning tasks, the task tracker and the LOS reference controllers (flowmo.plan)."""
 
+import copy
 import csv
 
 import numpy as np
 import pytest
+from conftest import assert_order_close
 
 from flowmo.config import default_config
 from flowmo.plan.los import LOS_METHODS, LOSController
@@ -264,9 +266,12 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
         pred.observe(ds["states"][ep, k][None], ds["actions"][ep, k - 1][None])
     fut = ds["actions"][ep, t:t + 5][None, None]
     b = WindowBatcher(ds, 5, cfg["render"]["size"]).batch(np.array([[ep, t]]), model.offsets)
-    with torch.no_grad():
+    wide = {k: v.double() if v.is_floating_point() else v for k, v in b.items()}
+    with torch.no_grad():  # the window's forward pass, in float32 and, as the exact reference, in float64
         ref, _ = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
-    np.testing.assert_allclose(pred(fut)[0, 0], ref[0].double().numpy(), atol=1e-4)
+        exact, _ = copy.deepcopy(model).double()(wide["frames"], wide["index"], wide["hist_actions"],
+                                                 wide["fut_actions"])
+    assert_order_close(pred(fut)[0, 0], ref[0], exact[0], f"{name}: the predictor's poses")
     # one closed-loop planning episode end to end on the learned model
     rng = rng_for(1, "learned", name)
     inst = [sample_task("reach", rng)]

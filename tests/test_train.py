@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import QUICK_OVERLAY, TEST_PROFILE
+from conftest import QUICK_OVERLAY, TEST_PROFILE, UNIT_ROUNDOFF_32, assert_order_close, one_step
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset
@@ -103,39 +103,39 @@ def test_training_beats_the_centre_predictor_on_held_out_windows(name, held_out)
         f"{name}: {err[name]:.4f} is not clearly below the centre's {err['centre']:.4f} (bar {BAR} x centre)"
 
 
+def adamw_first_step_gap(g_a, g_b, group):
+    """How far apart AdamW's first step puts a weight from two gradients, in exact arithmetic: with the bias
+    corrections m = g and v = g^2, the step is lr g / (|g| + eps) after the same weight decay, so the gap is
+    lr |g_a / (|g_a| + eps) - g_b / (|g_b| + eps)| (up to 2 lr where the two gradients' signs differ)."""
+    lr, eps = group["lr"], group["eps"]
+    a, b = g_a.double(), g_b.double()
+    return lr * (a / (a.abs() + eps) - b / (b.abs() + eps)).abs()
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_a_step_in_micro_batches_equals_the_whole_batch_step(name, cfg, data_dir):
-    """Same windows, loss over the whole batch, the same random draws: equal to float tolerance, not bitwise
-    (the micro-batches' gradients are summed in another order)."""
+    """Same windows, loss over the whole batch, the same random draws: equal up to the order of float32 sums
+    (the micro-batches' gradients are summed in another order), by the rounding rule of ``assert_order_close``
+    against the same step in float64; then AdamW's update from each gradient exactly as its arithmetic says."""
     from flowmo.data import load_dataset
-    from flowmo.models import build, model_section
-    from flowmo.train import train_step
     from flowmo.windows import WindowBatcher, window_index
 
     ds = load_dataset(data_dir)
     batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
     windows = window_index(ds.n_episodes, ds.steps, cfg["windows"]["horizon"])[::37][:10]
-    results = {}
-    for micro in (0, 3):  # 3: parts of 3, 3, 3 and 1 windows
-        torch.manual_seed(7)
-        net = build(name, model_section(cfg, name))
-        net.train()
-        opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
-        torch.manual_seed(11)
-        loss, terms, aux = train_step(net, opt, batcher, windows, cfg["train"]["loss"], 0.0, name, 0, micro)
-        grads = torch.cat([p.grad.flatten() for p in net.parameters()])
-        weights = torch.cat([p.detach().flatten() for p in net.parameters()])
-        results[micro] = (float(loss), grads, weights, torch.get_rng_state())
-    (loss0, g0, w0, rng0), (loss3, g3, w3, rng3) = results[0], results[3]
+    loss0, g0, w0, rng0, group = one_step(name, cfg, batcher, windows, 0)
+    loss3, g3, w3, rng3, _ = one_step(name, cfg, batcher, windows, 3)  # 3: parts of 3, 3, 3 and 1 windows
+    loss64, g64, _, _, _ = one_step(name, cfg, batcher, windows, 0, exact=True)
     assert torch.equal(rng0, rng3), "the micro-batches drew the same random numbers as the whole batch"
-    assert loss3 == pytest.approx(loss0, rel=1e-5)
-    atol = 1e-6 * g0.abs().max().item()
-    torch.testing.assert_close(g3, g0, rtol=1e-4, atol=atol)
-    # AdamW's first update is about lr * g / |g|: equal wherever a gradient is clear of the summation noise;
-    # where it is below it (a sign can flip), within the bound of one step, 2 lr
-    clear = g0.abs() > 10 * atol
-    torch.testing.assert_close(w3[clear], w0[clear], rtol=0, atol=1e-6)
-    assert (w3 - w0).abs().max() <= 2e-3 + 1e-6
+    assert_order_close(g3, g0, g64, f"{name}: the micro-batched gradients")
+    assert_order_close(loss3, loss0, loss64, f"{name}: the micro-batched loss and its terms")
+    # the weights: each float32 step from its own gradient, as AdamW's first step moves it, up to the float32
+    # rounding of the update (m / (sqrt(v) + eps) times lr, then added: a few roundings of |w| + lr, 8 allowed)
+    for k in w0:
+        gap = adamw_first_step_gap(g3[k], g0[k], group)
+        slack = 8 * UNIT_ROUNDOFF_32 * (w0[k].double().abs() + group["lr"])
+        excess = ((w3[k] - w0[k]).double().abs() - gap - slack).max()
+        assert excess <= 0, f"{name}: weight {k} is {float(excess):.2e} beyond AdamW's step from its gradient"
 
 
 def test_bf16_precision_trains_close_to_fp32_and_a_bad_precision_is_refused(cfg, data_dir, tmp_path):

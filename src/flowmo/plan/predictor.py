@@ -34,9 +34,10 @@ class ModelPredictor:
         self.boats = list(boats)
         self.size = int(size)
         self.device = torch.device(device)
+        self.dtype = next(model.parameters()).dtype  # actions in the model's own precision (float32 as trained)
         self.cols = torch.as_tensor(np.asarray(model.offsets) + HISTORY - 1, device=self.device)
         self.emb = None  # (E, HISTORY, embed)
-        self.actions = torch.zeros((len(self.boats), HISTORY, 3), device=self.device)
+        self.actions = torch.zeros((len(self.boats), HISTORY, 3), dtype=self.dtype, device=self.device)
         self._state = None
 
     def observe(self, state: np.ndarray, action: np.ndarray | None = None) -> None:
@@ -50,7 +51,7 @@ class ModelPredictor:
             self.emb = e[:, None].repeat(1, HISTORY, 1)
         else:
             self.emb = torch.cat([self.emb[:, 1:], e[:, None]], dim=1)
-            a = torch.as_tensor(action, dtype=torch.float32, device=self.device)
+            a = torch.as_tensor(action, dtype=self.dtype, device=self.device)
             self.actions = torch.cat([self.actions[:, 1:], a[:, None]], dim=1)
         self._state = None
 
@@ -59,7 +60,7 @@ class ModelPredictor:
         with torch.no_grad():
             if self._state is None:
                 self._state = self.model.encode_embeddings(self.emb[:, self.cols], self.actions)
-            fut = torch.as_tensor(cand.reshape(E * N, Hp, 3), dtype=torch.float32, device=self.device)
+            fut = torch.as_tensor(cand.reshape(E * N, Hp, 3), dtype=self.dtype, device=self.device)
             state = _repeat(self._state, N)
 
             def part(sl):
