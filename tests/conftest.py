@@ -164,9 +164,10 @@ def assert_order_close(variant, reference, exact, what: str, false_alarm=1e-6, g
 
         ||variant - exact||_2 <= sqrt(growth * F^-1(1 - false_alarm; n, n)) * ||e_r||_2 + u ||exact||_2
 
-    fails by chance with probability at most ``false_alarm`` (1e-6: about 30 such checks in the suite, so one
-    false failure in some 30,000 runs of it). The last term, float32's storage rounding of the exact result,
-    keeps the bound from being zero where the reference happens to be exact. For a vector of many like errors
+    fails by chance with probability at most ``false_alarm`` (1e-6: some 60 such checks in a suite run, the
+    reruns on other kernel paths included, so one false failure in some 15,000 runs of it). The last term,
+    float32's storage rounding of the exact result, keeps the bound from being zero where the reference
+    happens to be exact. For a vector of many like errors
     the factor is near sqrt(2) (1.6 at n = 1,000, 9 at n = 10); for a single number it is huge (9e5 at n = 1:
     the ratio of two normals is Cauchy-distributed), since one rounding error says little about another, so
     a single number is best compared pooled with others. A real error (a micro-batch weighed wrongly, a window
