@@ -167,10 +167,10 @@ def assert_order_close(variant, reference, exact, what: str, false_alarm=1e-6, g
     fails by chance with probability at most ``false_alarm`` (1e-6: some 60 such checks in a suite run, the
     reruns on other kernel paths included, so one false failure in some 15,000 runs of it). The last term,
     float32's storage rounding of the exact result, keeps the bound from being zero where the reference
-    happens to be exact. For a vector of many like errors
-    the factor is near sqrt(2) (1.6 at n = 1,000, 9 at n = 10); for a single number it is huge (9e5 at n = 1:
-    the ratio of two normals is Cauchy-distributed), since one rounding error says little about another, so
-    a single number is best compared pooled with others. A real error (a micro-batch weighed wrongly, a window
+    happens to be exact. For a vector of many like errors the factor is near sqrt(2) (1.6 at n = 1,000, 9 at
+    n = 10); for a single number it is huge (9e5 at n = 1: the ratio of two normals is Cauchy-distributed),
+    since one rounding error says little about another, so a single number is best compared pooled with
+    others. A real error (a micro-batch weighed wrongly, a window
     lost) is some orders of magnitude above the tolerance of a vector.
 
     What it assumes: the two orders round alike, as splitting a batch, a thread count or a reduction's
@@ -191,6 +191,11 @@ def assert_order_close(variant, reference, exact, what: str, false_alarm=1e-6, g
     return dist, tol
 
 
+def widened(batch: dict) -> dict:
+    """A window batch with its float tensors as float64 (frames and indices as they are)."""
+    return {k: v.double() if v.is_floating_point() else v for k, v in batch.items()}
+
+
 class Float64Batches:
     """A window batcher whose float tensors come as float64: the exact reference of a training step."""
 
@@ -198,14 +203,21 @@ class Float64Batches:
         self.batcher = batcher
 
     def batch(self, windows, offsets):
-        return {k: v.double() if v.is_floating_point() else v for k, v in self.batcher.batch(windows, offsets).items()}
+        return widened(self.batcher.batch(windows, offsets))
+
+
+def step_windows(ds, horizon: int):
+    """The ten windows the tests' single training steps take: every 37th of the split's windows."""
+    from flowmo.windows import window_index
+
+    return window_index(ds.n_episodes, ds.steps, horizon)[::37][:10]
 
 
 def one_step(name, cfg, batcher, windows, micro, exact=False):
     """One AdamW step of a freshly built model from fixed seeds: its loss with its terms and the model's
     auxiliary terms, its gradients, updated weights and the generator's state after it. ``exact``: the same
     step in float64, from the same float32 initial weights and the same random draws (drawn in float32, then
-    widened)."""
+    widened), on the CPU. The model runs on the batcher's device; gradients and weights come back on the CPU."""
     import torch
 
     from flowmo.models import build, model_section

@@ -5,7 +5,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import assert_order_close
+from conftest import assert_order_close, widened
 
 from flowmo.config import default_config
 from flowmo.plan.los import LOS_METHODS, LOSController
@@ -266,7 +266,7 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
         pred.observe(ds["states"][ep, k][None], ds["actions"][ep, k - 1][None])
     fut = ds["actions"][ep, t:t + 5][None, None]
     b = WindowBatcher(ds, 5, cfg["render"]["size"]).batch(np.array([[ep, t]]), model.offsets)
-    wide = {k: v.double() if v.is_floating_point() else v for k, v in b.items()}
+    wide = widened(b)
     with torch.no_grad():  # the window's forward pass, in float32 and, as the exact reference, in float64
         ref, _ = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
         exact, _ = copy.deepcopy(model).double()(wide["frames"], wide["index"], wide["hist_actions"],

@@ -26,7 +26,7 @@ import sys, numpy as np, torch
 torch.set_num_threads(int(sys.argv[1]))
 out = sys.argv[2]
 sys.path.insert(0, sys.argv[4])
-from conftest import one_step
+from conftest import one_step, step_windows
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
 from flowmo.plan.cell import write_cell
@@ -40,10 +40,10 @@ np.save(out + "/frames.npy", render(states[:, ::7, :3].reshape(-1, 3), "twin", 2
 los = job_config(cfg, "plan_cell_los", method="estimator_los", boat="twin", task="reach", flow="vortex")
 write_cell(los, "estimator_los", "twin", "reach", "vortex", out + "/cell.csv", out + "/cell.npz", log=lambda m: None)
 train("lewm", cfg, data, out + "/lewm.pt", out + "/lewm.csv", out + "/ckpt", log=lambda m: None)
-from flowmo.windows import WindowBatcher, window_index
+from flowmo.windows import WindowBatcher
 ds = load_dataset(data)
 batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
-windows = window_index(ds.n_episodes, ds.steps, cfg["windows"]["horizon"])[::37][:10]
+windows = step_windows(ds, cfg["windows"]["horizon"])
 step = {}
 for exact in (False, True) if sys.argv[1] == "1" else (False,):
     scalars, grads, _, _, _ = one_step("lewm", cfg, batcher, windows, 0, exact=exact)

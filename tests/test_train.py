@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import QUICK_OVERLAY, TEST_PROFILE, UNIT_ROUNDOFF_32, assert_order_close, one_step
+from conftest import QUICK_OVERLAY, TEST_PROFILE, UNIT_ROUNDOFF_32, assert_order_close, one_step, step_windows
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset
@@ -118,11 +118,11 @@ def test_a_step_in_micro_batches_equals_the_whole_batch_step(name, cfg, data_dir
     (the micro-batches' gradients are summed in another order), by the rounding rule of ``assert_order_close``
     against the same step in float64; then AdamW's update from each gradient exactly as its arithmetic says."""
     from flowmo.data import load_dataset
-    from flowmo.windows import WindowBatcher, window_index
+    from flowmo.windows import WindowBatcher
 
     ds = load_dataset(data_dir)
     batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
-    windows = window_index(ds.n_episodes, ds.steps, cfg["windows"]["horizon"])[::37][:10]
+    windows = step_windows(ds, cfg["windows"]["horizon"])
     loss0, g0, w0, rng0, group = one_step(name, cfg, batcher, windows, 0)
     loss3, g3, w3, rng3, _ = one_step(name, cfg, batcher, windows, 3)  # 3: parts of 3, 3, 3 and 1 windows
     loss64, g64, _, _, _ = one_step(name, cfg, batcher, windows, 0, exact=True)
