@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from conftest import assert_order_close
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import Dataset, build_episodes
@@ -110,11 +111,11 @@ def test_zero_context_is_exactly_the_base_transition(cfg, batcher):
         assert torch.equal(m.transition(z, a, zero), z + m.base(z, a))
         assert not torch.equal(m.transition(z, a, c), z + m.base(z, a))
         pred_zero, _ = m.rollout((z, c), b["fut_actions"], context="zero")
-        zz, manual = z, [m.head(z)]
+        zz, manual = z, [z]
         for h in range(b["fut_actions"].shape[1]):
             zz = zz + m.base(zz, b["fut_actions"][:, h])
-            manual.append(m.head(zz))
-        assert torch.equal(pred_zero, torch.stack(manual, 1))
+            manual.append(zz)
+        assert torch.equal(pred_zero, m.head(torch.stack(manual, 1)))
         inferred, _ = m.rollout((z, c), b["fut_actions"])
         perm = torch.tensor([1, 2, 3, 4, 5, 0])
         shuffled, _ = m.rollout((z, c), b["fut_actions"], context="shuffled", perm=perm)
@@ -196,3 +197,67 @@ def test_simnorm_and_encoder_coordinates():
     assert torch.allclose(c[1, :, 0], torch.tensor([0.875, 0.625, 0.375, 0.125]))  # y falls with the row
     with pytest.raises(ValueError, match="uint8"):
         enc(torch.zeros(2, 32, 32, 3))
+
+
+def _flowmo_as_written(m, state, fut_actions):
+    """FlowMo-WM's rollout as the paper writes it: ``transition`` and the pose head at every step."""
+    z, c = state
+    poses = [m.head(z)]
+    for h in range(fut_actions.shape[1]):
+        z = m.transition(z, fut_actions[:, h], c)
+        poses.append(m.head(z))
+    return torch.stack(poses, dim=1)
+
+
+def _rssm_filtering_as_written(m, emb, hist_actions):
+    """PlaNet/RSSM's filtering step by step: GRU cell, prior and posterior nets, the KL at every step."""
+    from flowmo.models.rssm import _gaussian, gaussian_kl
+
+    h = emb.new_zeros(emb.shape[0], m.deter)
+    s = emb.new_zeros(emb.shape[0], m.stoch)
+    kls = []
+    for k in range(emb.shape[1]):
+        h = m.cell(torch.cat([s, hist_actions[:, k]], dim=-1), h)
+        pm, ps = _gaussian(m.prior_net(h))
+        qm, qs = _gaussian(m.post_net(torch.cat([h, emb[:, k]], dim=-1)))
+        kls.append(gaussian_kl(qm, qs, pm, ps))
+        s = m._sample(qm, qs, k)
+    return h, s, torch.stack(kls, dim=1)
+
+
+def _outputs_and_grads(m, fn_, inputs):
+    m.zero_grad(set_to_none=True)
+    out = fn_(*inputs)
+    out = torch.cat([o.flatten() for o in out]) if isinstance(out, tuple) else out.flatten()
+    (out * torch.linspace(-1, 1, out.numel(), dtype=out.dtype)).sum().backward()
+    grads = [p.grad.flatten() for p in m.parameters() if p.grad is not None]
+    return torch.cat([out.detach(), *grads]).numpy()
+
+
+@pytest.mark.parametrize("name", ["flowmo", "rssm"])
+def test_the_fused_computations_equal_the_paper_form_to_rounding(cfg, batcher, name):
+    """FlowMo-WM's rollout (the two drift calls sharing their products, the pose head once over the stacked
+    latents) equals the transition z + F + R(c) - R(0) with the head at every step; PlaNet/RSSM's filtering
+    (prior and KL after the loop) equals the per-step form: outputs and parameter gradients, within the
+    rounding rule against the same computation in float64, with the RSSM's noise fixed."""
+    torch.manual_seed(0)
+    m = build(name, model_section(cfg, name)).train()
+    b = batcher.batch(some_windows(cfg), m.offsets)
+    emb = m.encoder(b["frames"]).detach()[b["index"]]
+    if name == "flowmo":
+        state = tuple(x.detach() for x in m.encode_embeddings(emb, b["hist_actions"]))
+        fused = lambda mm, st, fut: mm.rollout(st, fut)[0]  # noqa: E731
+        inputs = lambda dt: (tuple(x.to(dt) for x in state), b["fut_actions"].to(dt))  # noqa: E731
+        written = _flowmo_as_written
+    else:
+        m._noise = torch.randn(len(b["index"]), emb.shape[1], m.stoch)
+        fused = lambda mm, e, a: mm.encode_embeddings(e, a)  # noqa: E731
+        inputs = lambda dt: (emb.to(dt), b["hist_actions"].to(dt))  # noqa: E731
+        written = _rssm_filtering_as_written
+    variant = _outputs_and_grads(m, lambda *x: fused(m, *x), inputs(torch.float32))
+    reference = _outputs_and_grads(m, lambda *x: written(m, *x), inputs(torch.float32))
+    m.double()
+    if name == "rssm":
+        m._noise = m._noise.double()
+    exact = _outputs_and_grads(m, lambda *x: written(m, *x), inputs(torch.float64))
+    assert_order_close(variant, reference, exact, f"{name}: fused against the paper form")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.nn import functional as fn
 
 from flowmo.models.base import WorldModel, check_context
 from flowmo.models.layers import Encoder, PoseHead, mlp
@@ -64,18 +65,37 @@ class FlowMoWM(WorldModel):
         return self.R(torch.cat([z, a, c], dim=-1))
 
     def transition(self, z, a, c):
-        """z + F(z, a) + R(z, a, c) - R(z, a, 0)."""
+        """z + F(z, a) + R(z, a, c) - R(z, a, 0), as the paper writes it (``rollout`` computes the same)."""
         return z + self.base(z, a) + (self.drift(z, a, c) - self.drift(z, a, torch.zeros_like(c)))
 
+    def drift_residual(self, z, a, cw):
+        """R(z, a, c) - R(z, a, 0) given ``cw``, the context's share of R's first layer (W_c c, ``rollout``).
+
+        The same function as in ``transition``, in fewer operations: both calls share the first layer's
+        product over (z, a) (only W_c c differs), run their second layer as one product over the two
+        stacked, and their last layer once, on the difference of its inputs (its bias enters as b - b, so it
+        cancels and its gradient is 0, not absent: AdamW still decays it, as it does in ``transition``). With c = 0,
+        ``cw`` is exactly 0, the two halves are identical and the residual is exactly 0."""
+        first, mid, last = self.R[0], self.R[2], self.R[4]
+        n = z.shape[0]
+        za = fn.linear(torch.cat([z, a], dim=-1), first.weight[:, :-self.c_dim], first.bias)
+        x = fn.silu(torch.cat([za + cw, za]))
+        x = fn.silu(mid(x))
+        return fn.linear(x[:n] - x[n:], last.weight, last.bias - last.bias)  # b - b: its gradient stays 0
+
     def rollout(self, state, fut_actions, context="inferred", perm=None):
+        """Poses for h = 0..H: the transition rolled out with c held fixed, the pose head applied once to
+        the H + 1 stacked latents."""
         z, c = state
         perm = check_context(context, perm, z.shape[0])
         if context == "zero":
             c = torch.zeros_like(c)
         elif context == "shuffled":
             c = c[perm.to(c.device)]
-        poses = [self.head(z)]
+        cw = fn.linear(c, self.R[0].weight[:, -self.c_dim:])
+        latents = [z]
         for h in range(fut_actions.shape[1]):
-            z = self.transition(z, fut_actions[:, h], c)
-            poses.append(self.head(z))
-        return torch.stack(poses, dim=1), {}
+            a = fut_actions[:, h]
+            z = z + self.base(z, a) + self.drift_residual(z, a, cw)
+            latents.append(z)
+        return self.head(torch.stack(latents, dim=1)), {}

@@ -32,8 +32,8 @@ class LeWM(WorldModel):
     def rollout(self, state, fut_actions, context="inferred", perm=None):
         self._no_context(context)
         z = state
-        poses = [self.head(z)]
+        latents = [z]
         for h in range(fut_actions.shape[1]):
             z = z + self.P(torch.cat([z, fut_actions[:, h]], dim=-1))
-            poses.append(self.head(z))
-        return torch.stack(poses, dim=1), {}
+            latents.append(z)
+        return self.head(torch.stack(latents, dim=1)), {}  # the head once, over the H + 1 stacked latents

@@ -75,26 +75,36 @@ class RSSM(WorldModel):
         return mean + std * (self._noise[:, k] if self._noise is not None else torch.randn_like(std))
 
     def encode_embeddings(self, emb, hist_actions):
-        B = emb.shape[0]
+        """Filtering over the history: (h, s) at time t and the per-step KL (B, 32).
+
+        Only the posterior feeds the recursion, so the prior of every history step is computed after the
+        loop, over the 32 stacked h at once, and so is the KL; the posterior's first layer is one product
+        over the embeddings of all steps (their share of it) plus one over h per step."""
+        B, K = emb.shape[:2]
         h = emb.new_zeros(B, self.deter)
         s = emb.new_zeros(B, self.stoch)
-        kls = []
-        for k in range(emb.shape[1]):
+        first = self.post_net[0]
+        e_part = fn.linear(emb, first.weight[:, self.deter:], first.bias)  # (B, K, hidden)
+        hs, posts = [], []
+        for k in range(K):
             h = self.cell(torch.cat([s, hist_actions[:, k]], dim=-1), h)
-            pm, ps = _gaussian(self.prior_net(h))
-            qm, qs = _gaussian(self.post_net(torch.cat([h, emb[:, k]], dim=-1)))
-            kls.append(gaussian_kl(qm, qs, pm, ps))
+            x = fn.silu(fn.linear(h, first.weight[:, :self.deter]) + e_part[:, k])
+            qm, qs = _gaussian(self.post_net[2](x))
             s = self._sample(qm, qs, k)
-        kl = torch.stack(kls, dim=1)  # (B, 32)
-        return h, s, kl
+            hs.append(h)
+            posts.append((qm, qs))
+        pm, ps = _gaussian(self.prior_net(torch.stack(hs, dim=1)))
+        qm, qs = (torch.stack(q, dim=1) for q in zip(*posts))
+        return h, s, gaussian_kl(qm, qs, pm, ps)  # kl: (B, 32)
 
     def rollout(self, state, fut_actions, context="inferred", perm=None):
         self._no_context(context)
         h, s, kl = state
-        poses = [self.head(torch.cat([h, s], dim=-1))]
+        latents = [torch.cat([h, s], dim=-1)]
         for t in range(fut_actions.shape[1]):
             h = self.cell(torch.cat([s, fut_actions[:, t]], dim=-1), h)
             s = self._sample(*_gaussian(self.prior_net(h)), len(HISTORY) + t)
-            poses.append(self.head(torch.cat([h, s], dim=-1)))
+            latents.append(torch.cat([h, s], dim=-1))
+        poses = self.head(torch.stack(latents, dim=1))  # the head once, over the H + 1 stacked latents
         aux = {"kl": free_bits(kl, self.free_nats), "kl_raw": kl.mean().detach()}
-        return torch.stack(poses, dim=1), aux
+        return poses, aux
