@@ -73,8 +73,8 @@ class FlowMoWM(WorldModel):
 
         The same function as in ``transition``, in fewer operations: both calls share the first layer's
         product over (z, a) (only W_c c differs), run their second layer as one product over the two
-        stacked, and their last layer once, on the difference of its inputs (its bias enters as b - b, so it
-        cancels and its gradient is 0, not absent: AdamW still decays it, as it does in ``transition``). With c = 0,
+        stacked, and their last layer once, on the difference of its inputs. Its bias enters as b - b: it
+        cancels, and its gradient is 0, not absent, so AdamW still decays it, as with two calls. With c = 0,
         ``cw`` is exactly 0, the two halves are identical and the residual is exactly 0."""
         first, mid, last = self.R[0], self.R[2], self.R[4]
         n = z.shape[0]
