@@ -7,6 +7,7 @@ accounting), and checks the outputs equal those of a local run of it.
 """
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -114,10 +115,20 @@ def cluster(tmp_path_factory):
         conf.write_bytes(backup)
 
 
+def local_threads(rule: str) -> int:
+    """The ``threads:`` of ``rule`` in the workflow's rule files."""
+    for smk in (REPO_ROOT / "workflow" / "rules").glob("*.smk"):
+        m = re.search(rf"^rule {rule}:\n(?:(?!^rule ).*\n)*?    threads: (\d+)$", smk.read_text(), re.M)
+        if m:
+            return int(m.group(1))
+    raise AssertionError(f"rule {rule} has no threads: in workflow/rules")
+
+
 def local_profile(d):
-    """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs, no accounting."""
+    """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs, no accounting, and each rule at the thread count
+    the local workflow gives it (a training's float sums depend on it, so the outputs can match the local run's)."""
     prof = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())
-    prof["set-threads"] = {rule: min(n, 2) for rule, n in prof["set-threads"].items()}
+    prof["set-threads"] = {rule: min(n, local_threads(rule)) for rule, n in prof["set-threads"].items()}
     for res in prof["set-resources"].values():
         res.pop("gres", None)
         res["mem_mb"] = min(res["mem_mb"], 4000)

@@ -12,14 +12,14 @@ rule train:
         "results/logs/train/{model}.log",
     benchmark:
         "results/benchmarks/train/{model}.tsv"
+    priority: 10
     conda:
         CONDA_ENV
     # One torch thread each, so on 2 cores two trainings run side by side: measured on a 2-core machine, a
     # second thread speeds one training's step up 1.3-1.5x, and two 1-thread trainings at once each run at
     # about their 1-thread speed (paper/PROTOCOL.md, section 21). Never two 2-thread torch processes at once.
-    # The trainings go before the other jobs (priority): the run's critical path is PlaNet/RSSM's training.
+    # The trainings go before the other jobs (priority, above): the run's critical path is PlaNet/RSSM's training.
     threads: 1
-    priority: 10
     params:
         cfg=job("train"),
     shell:
