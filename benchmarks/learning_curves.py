@@ -25,6 +25,7 @@ from flowmo.data import load_dataset
 from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
 from flowmo.io import write_csv
 from flowmo.models import MODELS
+from flowmo.render import hull_scale_for
 from flowmo.train import train
 from flowmo.windows import WindowBatcher
 
@@ -53,6 +54,7 @@ def main():
     ap.add_argument("--batch", type=int, help="train.batch")
     ap.add_argument("--steps", type=int, help="train.steps (the cosine's length too)")
     ap.add_argument("--position-scale", type=float, help="train.loss.position_scale [m]")
+    ap.add_argument("--hull-scale", help="render.hull_scale: a number, or auto (the profile's own by default)")
     ap.add_argument("--every", type=int, default=200)
     ap.add_argument("--windows", type=int, default=256, help="held-out windows scored")
     ap.add_argument("--threads", type=int, default=2)
@@ -67,13 +69,15 @@ def main():
     if args.position_scale:
         tc["loss"]["position_scale"] = args.position_scale
     size = args.size or int(cfg["render"]["size"])
-    horizon = int(cfg["windows"]["horizon"])
+    cfg["render"]["size"] = size
+    if args.hull_scale is not None:
+        cfg["render"]["hull_scale"] = args.hull_scale if args.hull_scale == "auto" else float(args.hull_scale)
     test_ds = load_dataset(f"{args.data}/test", expect={"split": "test"})
     held_out = eval_windows(test_ds, cfg)[: args.windows]
-    test_batcher = WindowBatcher(test_ds, horizon, size, "cpu")
-    cfg["render"]["size"] = size
+    test_batcher = WindowBatcher.for_config(test_ds, cfg, "cpu")
     name = args.model
-    print(f"{name}: {size} px, lr {tc['lr']}, warm-up {tc['warmup']}, decay {tc['decay']}, batch {tc['batch']}, "
+    print(f"{name}: {size} px (hull drawn {hull_scale_for(cfg['render']):g}x), lr {tc['lr']}, "
+          f"warm-up {tc['warmup']}, decay {tc['decay']}, batch {tc['batch']}, "
           f"{tc['steps']} steps; {len(held_out)} held-out windows", flush=True)
     rows, clock = [], {"t0": time.perf_counter(), "scoring": 0.0}
 

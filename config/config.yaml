@@ -90,6 +90,7 @@ data:
 
 render:
   size: 32                       # image side [px]; paper: 160 (32 px: 3.3x cheaper steps than 64 px, see README)
+  hull_scale: auto               # the hull drawn k times its size, or auto: as many pixels as at 160 px (PROTOCOL 7)
 
 windows:
   horizon: 60                    # H, predicted steps; the history is fixed at 32 frames (flowmo.windows)

@@ -10,6 +10,7 @@ from flowmo.data import Dataset, build_episodes
 from flowmo.models import MODELS, PAPER_PARAMS, build, n_params
 from flowmo.models.flowmo import LONG, SHORT
 from flowmo.models.layers import Encoder, SimNorm, mlp
+from flowmo.render import hull_scale_for
 from flowmo.train import model_section
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, pose_targets, valid_times, window_index
 
@@ -27,7 +28,7 @@ def dataset(cfg):
 
 @pytest.fixture(scope="module")
 def batcher(cfg, dataset):
-    return WindowBatcher(dataset, cfg["windows"]["horizon"], cfg["render"]["size"])
+    return WindowBatcher.for_config(dataset, cfg)
 
 
 def some_windows(cfg, n=6):
@@ -71,7 +72,8 @@ def test_batch_renders_each_distinct_frame_once(cfg, dataset, batcher):
         for k, o in enumerate(m.offsets):
             frame = b["frames"][b["index"][i, k]].numpy()
             boat = BOATS[int(dataset["boat"][ep])]
-            expect = render(dataset["states"][ep, t + o, :3][None], boat, cfg["render"]["size"])
+            expect = render(dataset["states"][ep, t + o, :3][None], boat, cfg["render"]["size"],
+                            hull_scale_for(cfg["render"]))
             assert np.array_equal(frame, expect[0])
 
 

@@ -7,11 +7,14 @@ import pytest
 import torch
 
 import flowmo.render as render_mod
-from flowmo.render import render
+from flowmo.render import hull_scale_for, render
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
 WATER = np.array(render_mod.WATER, dtype=np.int64)
 MARK = np.array(render_mod.MARK_COLOR, dtype=np.int64)
+#: Hull scales the models' frames may take: the true size, the values measured for the default profile's
+#: 32 px, and ``auto`` at the test profile's 24 px (160 / 24).
+HULL_SCALES = [1.0, 2.5, 4.0, 5.0, 160 / 24]
 
 
 def random_poses(rng, n, lo=0.5, hi=9.5):
@@ -26,20 +29,22 @@ def pixel_centres(size):
     return x, y
 
 
-def brute_force(pose, boat, size):
-    """Full-frame float64 evaluation of the documented analytic coverage (slow; small sizes only)."""
+def brute_force(pose, boat, size, hull_scale=1.0):
+    """Full-frame float64 evaluation of the documented analytic coverage, the hull and its mark drawn
+    ``hull_scale`` times their size (slow; small sizes only)."""
     m = MORPHOLOGIES[boat]
+    hull_poly, bow_cut = m.hull * hull_scale, m.bow_cut * hull_scale
     x, y = pixel_centres(size)
     px, py, psi = (float(np.float32(v)) for v in pose)
     c, s = np.cos(psi), np.sin(psi)
     bx = c * (x - px) + s * (y - py)
     by = -s * (x - px) + c * (y - py)
-    edge = np.roll(m.hull, -1, axis=0) - m.hull
+    edge = np.roll(hull_poly, -1, axis=0) - hull_poly
     nrm = np.c_[edge[:, 1], -edge[:, 0]] / np.linalg.norm(edge, axis=1)[:, None]
-    off = np.sum(nrm * m.hull, axis=1)
+    off = np.sum(nrm * hull_poly, axis=1)
     scale = size / 10.0
     sd = np.max([(nrm[k, 0] * bx + nrm[k, 1] * by - off[k]) * scale for k in range(len(off))], axis=0)
-    sd_mark = np.maximum(sd, (m.bow_cut - bx) * scale)
+    sd_mark = np.maximum(sd, (bow_cut - bx) * scale)
     ch = np.clip(0.5 - sd, 0, 1)[..., None]
     cm = np.clip(0.5 - sd_mark, 0, 1)[..., None]
     hull = np.array(render_mod.HULL_COLORS[boat], dtype=np.float64)
@@ -85,6 +90,35 @@ def test_matches_full_frame_coverage(rng, boat, size):
     ref = np.stack([brute_force(p, boat, size) for p in poses])
     assert np.abs(out - ref).max() <= 1
     assert np.mean(out != ref) < 1e-3
+
+
+@pytest.mark.parametrize("hull_scale", HULL_SCALES[1:])
+@pytest.mark.parametrize("boat", BOATS)
+def test_a_scaled_hull_matches_full_frame_coverage(rng, boat, hull_scale):
+    """Drawn k times its size, the hull still equals the full-frame coverage of the scaled polygon: the
+    patch holds every pixel it touches, at the border too (poses just outside the workspace)."""
+    size = 24 if hull_scale > 6 else 32
+    poses = random_poses(rng, 30, lo=-0.5, hi=10.5)
+    out = render(poses, boat, size, hull_scale).astype(np.int64)
+    ref = np.stack([brute_force(p, boat, size, hull_scale) for p in poses])
+    assert np.abs(out - ref).max() <= 1
+    assert np.mean(out != ref) < 1e-3
+    alone = np.stack([render(p[None], boat, size, hull_scale)[0] for p in poses])
+    np.testing.assert_array_equal(out, alone)  # and a frame is the same alone as in its batch
+
+
+def test_hull_scale_auto_is_the_paper_pixel_size():
+    """``auto`` is 160 / size: exactly 1 at the paper's 160 px, whose frames are the bytes of the true hull."""
+    assert hull_scale_for({"size": 160, "hull_scale": "auto"}) == 1.0
+    assert hull_scale_for({"size": 32, "hull_scale": "auto"}) == 5.0
+    assert hull_scale_for({"size": 24, "hull_scale": 2.5}) == 2.5
+    poses = random_poses(np.random.default_rng(3), 20)
+    for boat in BOATS:
+        assert render(poses, boat, 160, hull_scale_for({"size": 160, "hull_scale": "auto"})).tobytes() == \
+            render(poses, boat, 160).tobytes()
+    for bad in ("big", 0, -1.0, float("nan"), float("inf"), True, None):
+        with pytest.raises(ValueError, match="render.hull_scale"):
+            hull_scale_for({"size": 32, "hull_scale": bad})
 
 
 def test_per_frame_boats_equal_per_boat_calls(rng):
@@ -157,14 +191,14 @@ def test_subpixel_motion(boat):
     assert 2.0 < changes[1] / changes[0] < 4.0
 
 
-@pytest.mark.parametrize("size", [64, 160])
+@pytest.mark.parametrize(("size", "hull_scale"), [(64, 1.0), (160, 1.0), (32, 4.0), (32, 5.0)])
 @pytest.mark.parametrize("boat", BOATS)
-def test_centroid_tracks_pose(rng, boat, size):
+def test_centroid_tracks_pose(rng, boat, size, hull_scale):
     scale = size / 10.0
     x, y = pixel_centres(size)
-    area, cb = area_and_centroid(MORPHOLOGIES[boat].hull)
-    poses = random_poses(rng, 6, lo=1.0, hi=9.0)
-    for pose, img in zip(poses, render(poses, boat, size), strict=True):
+    area, cb = area_and_centroid(MORPHOLOGIES[boat].hull * hull_scale)
+    poses = random_poses(rng, 6, lo=2.0, hi=8.0)
+    for pose, img in zip(poses, render(poses, boat, size, hull_scale), strict=True):
         cov, _ = coverages(img.astype(np.float64), boat)
         assert cov.min() > -0.05 and cov.max() < 1.05
         got = np.array([(cov * x).sum(), (cov * y).sum()]) / cov.sum()
@@ -174,17 +208,18 @@ def test_centroid_tracks_pose(rng, boat, size):
         assert cov.sum() == pytest.approx(area * scale**2, rel=0.1)
 
 
+@pytest.mark.parametrize("hull_scale", [1.0, 5.0])
 @pytest.mark.parametrize("boat", BOATS)
-def test_background_away_from_boat(rng, boat):
+def test_background_away_from_boat(rng, boat, hull_scale):
     size = 64
     scale = size / 10.0
     x, y = pixel_centres(size)
     poses = random_poses(rng, 10, lo=-1.0, hi=11.0)
-    reach = MORPHOLOGIES[boat].radius * scale + 1.5
-    for pose, img in zip(poses, render(poses, boat, size), strict=True):
+    reach = MORPHOLOGIES[boat].radius * hull_scale * scale + 1.5
+    for pose, img in zip(poses, render(poses, boat, size, hull_scale), strict=True):
         far = np.hypot(x - pose[0], y - pose[1]) * scale > reach
         assert np.all(img[far] == WATER)
-    away = render(np.array([[-3.0, 5.0, 0.0], [5.0, 50.0, 1.0], [1e4, -1e4, 2.0]]), boat, size)
+    away = render(np.array([[-5.0, 5.0, 0.0], [5.0, 50.0, 1.0], [1e4, -1e4, 2.0]]), boat, size, hull_scale)
     assert np.all(away == WATER)
 
 
@@ -269,8 +304,8 @@ def test_border_and_outside(boat):
     np.testing.assert_array_equal(out, alone)
 
 
-def test_depends_only_on_pose_boat_size(rng):
-    assert list(inspect.signature(render).parameters) == ["poses", "boat", "size"]
+def test_depends_only_on_pose_boat_size_and_hull_scale(rng):
+    assert list(inspect.signature(render).parameters) == ["poses", "boat", "size", "hull_scale"]
     pose = random_poses(rng, 1)
     first = render(pose, "triangle", 64)
     others = random_poses(rng, 20)
@@ -289,6 +324,11 @@ def test_rejects_bad_input():
         render(np.zeros((3, 3)), [0, 1, 2], 32)
     with pytest.raises(ValueError):
         render(np.full((1, 3), np.nan), "twin", 32)
+    for bad in (0, -2.0, float("nan"), True, "auto"):
+        with pytest.raises(ValueError, match="hull_scale"):
+            render(np.zeros((1, 3)), "twin", 32, bad)
+    with pytest.raises(ValueError, match="too small for the boats' patch"):
+        render(np.zeros((1, 3)), "twin", 16, 20.0)
 
 
 def test_overlay_smoke():

@@ -67,7 +67,7 @@ def held_out_position_errors(workdir, cfg):
 
     ds = load_dataset(workdir / "results" / "data" / "test", expect={"split": "test"})
     windows = eval_windows(ds, cfg)
-    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"])
+    batcher = WindowBatcher.for_config(ds, cfg)
     target = batcher.batch(windows, (0,))["target"].double().numpy()[:, :, :2]
     err = {"centre": ((target[:, 1:] - 0.5) ** 2).sum(-1).mean(),
            "hold": ((target[:, 1:] - target[:, :1]) ** 2).sum(-1).mean()}

@@ -171,8 +171,7 @@ def eval_setup(cfg: dict, data):
     """What every evaluation on the test split starts from: the test dataset, the batcher on ``train.device``
     and the evaluation windows (loaded once per job, whatever the number of models)."""
     ds = load_dataset(data, expect={"split": "test"})
-    batcher = WindowBatcher(ds, cfg["windows"]["horizon"], cfg["render"]["size"],
-                            resolve_device(cfg["train"]["device"], "train.device"))
+    batcher = WindowBatcher.for_config(ds, cfg, resolve_device(cfg["train"]["device"], "train.device"))
     return ds, batcher, eval_windows(ds, cfg)
 
 

@@ -2,16 +2,20 @@
 
 Paper: "Environment, Vehicles, and Tasks" (observations).
 
-``render(poses, boat, size)`` draws each pose as one frame that holds only
+``render(poses, boat, size, hull_scale)`` draws each pose as one frame that holds only
 
 * a plain water background (the constant colour ``WATER``),
-* the boat's hull polygon (``MORPHOLOGIES[boat].hull``) filled with the boat's
-  colour ``HULL_COLORS[boat]``, and
-* a heading mark: the part of the hull with body x > ``bow_cut`` painted in
-  ``MARK_COLOR``, so that the heading is unambiguous.
+* the boat's hull polygon (``MORPHOLOGIES[boat].hull``, drawn ``hull_scale`` times
+  its size about the boat's centre) filled with the boat's colour ``HULL_COLORS[boat]``, and
+* a heading mark: the part of the hull with body x > ``bow_cut`` (scaled alike)
+  painted in ``MARK_COLOR``, so that the heading is unambiguous.
 
 Nothing else is drawn (no flow, goals, trails or velocities), and nothing but the
-pose, the boat and the image size enters a frame.  Figures that need more use
+pose, the boat, the image size and the hull's drawn scale enters a frame.  The
+scale changes only the picture: the physics and the states keep the true hull.
+``hull_scale_for(cfg["render"])`` reads the config's ``render.hull_scale``, where
+``auto`` draws the hull with as many pixels as it has at the paper's 160 px
+(``PAPER_IMAGE_SIZE / size`` times its size).  Figures that need more use
 ``flowmo.figures.overlay`` on top; that never feeds a model.
 
 Conventions
@@ -55,6 +59,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from flowmo.paper_values import PROTOCOL
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
 #: Workspace side [m]: images span [0, WORLD] x [0, WORLD].
@@ -72,11 +77,24 @@ CHUNK_BYTES = 64 << 20
 CHUNK_MIN = 1024
 CHUNK_MAX = 8192
 CHUNK_CUDA = 16384
+#: The paper's image side [px], at which ``hull_scale: auto`` draws the hull at its true size.
+PAPER_IMAGE_SIZE = int(PROTOCOL["image_size"])
+
+
+def hull_scale_for(render_cfg: dict) -> float:
+    """The hull's drawn scale that a config's ``render`` section asks for: ``hull_scale`` as a number, or
+    ``auto`` for PAPER_IMAGE_SIZE / size (1 at the paper's 160 px), so that the boat covers as many
+    pixels as in the paper's images."""
+    value = render_cfg["hull_scale"]
+    if value == "auto":
+        return PAPER_IMAGE_SIZE / int(render_cfg["size"])
+    return _check_hull_scale(value, "render.hull_scale ('auto' or a number)")
 
 
 @functools.cache
-def _geometry(boat: int, size: int):
-    """Edges, patch size and colours of boat index ``boat`` at image side ``size``.
+def _geometry(boat: int, size: int, hull_scale: float = 1.0):
+    """Edges, patch size and colours of boat index ``boat`` at image side ``size``, its hull drawn
+    ``hull_scale`` times its size.
 
     Returns (edges, patch, reach, colours): ``edges`` (E + 1, 3) float64 rows
     (n_x, n_y, d) of the outward unit normals and offsets (n . p <= d inside) of
@@ -86,13 +104,13 @@ def _geometry(boat: int, size: int):
     ``colours`` per channel (WATER, HULL - WATER, MARK - HULL).
     """
     m = MORPHOLOGIES[BOATS[boat]]
-    hull = np.asarray(m.hull, dtype=np.float64)
+    hull = np.asarray(m.hull, dtype=np.float64) * hull_scale
     nxt = np.roll(hull, -1, axis=0)
     edge = nxt - hull
     normal = np.stack([edge[:, 1], -edge[:, 0]], axis=1)  # outward for a CCW polygon
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     offset = np.sum(normal * hull, axis=1)
-    edges = np.concatenate([np.c_[normal, offset], [[-1.0, 0.0, -float(m.bow_cut)]]])
+    edges = np.concatenate([np.c_[normal, offset], [[-1.0, 0.0, -float(m.bow_cut) * hull_scale]]])
     # Pixels with any coverage lie inside the hull offset outward by half a pixel
     # (per edge, as the max-edge distance does); bound that polygon's vertices.
     scale = size / WORLD
@@ -152,13 +170,14 @@ def _boat_indices(boat, n: int) -> int | np.ndarray:
     return idx
 
 
-def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor, boat: int, size: int) -> None:
+def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor, boat: int, size: int,
+                hull_scale: float) -> None:
     """Compute the patches of frames that all show boat ``boat`` and write them into the output.
 
     ``out``: flat contiguous uint8 output of a chunk of frames; ``frame_base``: (n,)
     flat pixel index of each frame's first pixel in ``out``; ``pose``: (n, 3) float32.
     """
-    edges, patch, reach, colours = _geometry(boat, size)
+    edges, patch, reach, colours = _geometry(boat, size, hull_scale)
     dev = pose.device
     n = pose.shape[0]
     scale = size / WORLD
@@ -215,19 +234,27 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
     out.scatter_(0, idx.view(-1), pix.view(-1))
 
 
-def _render_torch(poses: torch.Tensor, boat, size: int) -> torch.Tensor:
+def _check_hull_scale(hull_scale, what: str = "hull_scale") -> float:
+    if isinstance(hull_scale, bool) or not isinstance(hull_scale, (int, float)) or not math.isfinite(hull_scale) \
+            or hull_scale <= 0:
+        raise ValueError(f"{what} must be a positive number, got {hull_scale!r}")
+    return float(hull_scale)
+
+
+def _render_torch(poses: torch.Tensor, boat, size: int, hull_scale: float) -> torch.Tensor:
     """The renderer on torch tensors: (N, 3) poses -> (N, size, size, 3) uint8 on the poses' device."""
     if poses.ndim != 2 or poses.shape[1] != 3:
         raise ValueError(f"poses must have shape (N, 3), got {tuple(poses.shape)}")
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 4:
         raise ValueError(f"size must be an integer >= 4, got {size!r}")
     size = int(size)
+    hull_scale = _check_hull_scale(hull_scale)
     dev = poses.device
     n = poses.shape[0]
     idx = _boat_indices(boat, n)
     for b in range(len(BOATS)):
-        if _geometry(b, size)[1] > size:
-            raise ValueError(f"size {size} is too small for the boats' patch")
+        if _geometry(b, size, hull_scale)[1] > size:
+            raise ValueError(f"size {size} is too small for the boats' patch (the hull drawn {hull_scale:g}x)")
     frame_px = size * size
     flat = torch.empty(n * frame_px * 3, dtype=torch.uint8, device=dev)
     out = flat.view(n, size, size, 3)
@@ -261,12 +288,14 @@ def _render_torch(poses: torch.Tensor, boat, size: int) -> torch.Tensor:
             else:
                 local = sel
                 pose = poses[start:stop].index_select(0, sel)
-            _draw_group(chunk_out, local * frame_px, pose, b, size)
+            _draw_group(chunk_out, local * frame_px, pose, b, size, hull_scale)
     return out
 
 
-def render(poses, boat: str | Sequence | np.ndarray | torch.Tensor, size: int):
-    """Render (N, 3) poses (x, y, psi) of ``boat`` as (N, size, size, 3) uint8 RGB frames.
+def render(poses, boat: str | Sequence | np.ndarray | torch.Tensor, size: int, hull_scale: float = 1.0):
+    """Render (N, 3) poses (x, y, psi) of ``boat`` as (N, size, size, 3) uint8 RGB frames, each hull drawn
+    ``hull_scale`` times its size (1: its true size, as the figures draw it; the models' frames take
+    ``hull_scale_for(cfg["render"])``).
 
     ``boat``: a name in BOATS for every frame, or a length-N sequence/array of
     names or of int indices into BOATS (one boat per frame).  ``size``: the image
@@ -275,15 +304,16 @@ def render(poses, boat: str | Sequence | np.ndarray | torch.Tensor, size: int):
     that device.  See the module docstring for the conventions.
     """
     if isinstance(poses, torch.Tensor):
-        return _render_torch(poses, boat, size)
+        return _render_torch(poses, boat, size, hull_scale)
     arr = np.ascontiguousarray(np.asarray(poses, dtype=np.float32))
     if not arr.flags.writeable:
         arr = arr.copy()  # torch.from_numpy warns on read-only arrays
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"poses must have shape (N, 3), got {arr.shape}")
-    return _render_torch(torch.from_numpy(arr), boat, size).numpy()
+    return _render_torch(torch.from_numpy(arr), boat, size, hull_scale).numpy()
 
 
 __all__ = [
-    "CHUNK_BYTES", "CHUNK_CUDA", "CHUNK_MAX", "CHUNK_MIN", "HULL_COLORS", "MARK_COLOR", "WATER", "WORLD", "render",
+    "CHUNK_BYTES", "CHUNK_CUDA", "CHUNK_MAX", "CHUNK_MIN", "HULL_COLORS", "MARK_COLOR", "PAPER_IMAGE_SIZE", "WATER",
+    "WORLD", "hull_scale_for", "render",
 ]

@@ -41,13 +41,14 @@ from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, write_csv
 from flowmo.memory import auto_micro_batch, is_oom
 from flowmo.models import MODELS, build, model_section, n_params
+from flowmo.render import hull_scale_for
 from flowmo.seeding import int_seed_for, rng_for
 from flowmo.sim import WORKSPACE
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, window_index
 
 MODEL_FORMAT = "flowmo-model"
 CKPT_FORMAT = "flowmo-checkpoint"
-VERSION = 2  # 2: model files record their image size, history and horizon
+VERSION = 3  # 2: model files record their image size, history and horizon; 3: and the hull's drawn scale
 METRIC_FIELDS = ("step", "loss", "rollout", "current", "delta", "kl", "wall_s", "samples_per_s")
 
 
@@ -254,32 +255,34 @@ def load_checkpoint(path, fmt: str) -> dict:
 
 
 def made_with(cfg: dict, name: str) -> dict:
-    """What a model file records of how its model was made: the image size, the history and horizon of its
-    windows and its architecture."""
+    """What a model file records of how its model was made: the image size and the hull's drawn scale in its
+    frames, the history and horizon of its windows and its architecture."""
     arch = model_section(cfg, name)
-    return {"image_size": int(cfg["render"]["size"]), "history": HISTORY, "horizon": int(cfg["windows"]["horizon"]),
+    return {"image_size": int(cfg["render"]["size"]), "hull_scale": hull_scale_for(cfg["render"]), "history": HISTORY,
+            "horizon": int(cfg["windows"]["horizon"]),
             "arch": {k: arch[k] for k in sorted(arch)}}  # sorted: the same bytes however the config was ordered
 
 
 def load_model(path, expect_model: str, cfg: dict, device="cpu"):
     """The trained model ``expect_model`` from ``path`` (eval mode) and its metadata.
 
-    The file must hold that model, made as the current config ``cfg`` says: its image size, the windows'
-    history and horizon (where ``cfg`` has a ``windows`` section: planning reads only the image size) and its
-    architecture (where ``cfg`` has the model's ``models`` section). Anything else stops naming both values.
+    The file must hold that model, made as the current config ``cfg`` says: its frames' image size and hull
+    scale, the windows' history and horizon (where ``cfg`` has a ``windows`` section, which planning lacks) and
+    its architecture (where ``cfg`` has the model's ``models`` section). Anything else stops naming both values.
     """
     obj = load_checkpoint(path, MODEL_FORMAT)
     name = obj["model"]
     if name != expect_model:
         raise CheckpointError(f"{path}: holds model {name!r}, expected {expect_model!r}")
-    want = {"image_size": int(cfg["render"]["size"]), "history": HISTORY}
+    want = {"image_size": int(cfg["render"]["size"]), "hull_scale": hull_scale_for(cfg["render"]), "history": HISTORY}
     if "windows" in cfg:
         want["horizon"] = int(cfg["windows"]["horizon"])
     if name in cfg.get("models", {}):
         want["arch"] = model_section(cfg, name)
     for key, value in want.items():
         if obj[key] != value:
-            what = {"image_size": "image size", "arch": "architecture"}.get(key, key)
+            what = {"image_size": "image size", "hull_scale": "the hull drawn at scale",
+                    "arch": "architecture"}.get(key, key)
             raise CheckpointError(f"{path}: model made with {what} {obj[key]}, but the config says {value}")
     model = build(name, obj["arch"])
     try:
@@ -328,7 +331,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
         start, rows = int(ck["step"]), [list(r) for r in ck["metrics"]]
         log(f"{name}: resuming from {ckpt_path} at step {start}")
 
-    batcher = WindowBatcher(ds, horizon, cfg["render"]["size"], device)
+    batcher = WindowBatcher.for_config(ds, cfg, device)
     net.train()
     t0 = time.perf_counter()
     t_last, n_last = t0, 0

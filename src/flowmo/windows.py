@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from flowmo.render import render
+from flowmo.render import hull_scale_for, render
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
 
@@ -62,15 +62,18 @@ class WindowBatcher:
 
     On the CPU with numpy gathers; on a CUDA device (or with ``gather_on_device``) with torch on the
     device, from a copy of the split's states and actions there: the same tensors, no host round trip.
+    The frames are ``size`` px with the hull drawn ``hull_scale`` times its size (``render.hull_scale_for``).
     """
 
-    def __init__(self, dataset, horizon: int, size: int, device="cpu", gather_on_device: bool | None = None):
+    def __init__(self, dataset, horizon: int, size: int, device="cpu", gather_on_device: bool | None = None,
+                 hull_scale: float = 1.0):
         self.states = dataset["states"]
         self.actions = dataset["actions"]
         self.boat = dataset["boat"].astype(np.int64)
         self.steps = dataset.steps
         self.horizon = int(horizon)
         self.size = int(size)
+        self.hull_scale = float(hull_scale)
         self.device = torch.device(device)
         if valid_times(self.steps, self.horizon).size == 0:
             raise ValueError(f"dataset episodes of {self.steps} steps are too short for horizon {horizon}")
@@ -80,6 +83,13 @@ class WindowBatcher:
         if gather_on_device:  # the split's states and actions live on the device (tens of MB at most)
             self.on_device = {k: torch.as_tensor(np.ascontiguousarray(v), device=self.device)
                               for k, v in (("states", self.states), ("actions", self.actions), ("boat", self.boat))}
+
+    @classmethod
+    def for_config(cls, dataset, cfg: dict, device="cpu", **kw) -> WindowBatcher:
+        """The batcher of a config's windows and frames: ``windows.horizon``, ``render.size`` and the hull's
+        drawn scale (``render.hull_scale``)."""
+        return cls(dataset, cfg["windows"]["horizon"], cfg["render"]["size"], device,
+                   hull_scale=hull_scale_for(cfg["render"]), **kw)
 
     def batch(self, windows: np.ndarray, offsets) -> dict:
         """Tensors for (B, 2) (episode, t) windows and a model's frame ``offsets``."""
@@ -92,7 +102,7 @@ class WindowBatcher:
         uniq, inverse = np.unique(key, return_inverse=True)
         u_ep, u_t = uniq // (self.steps + 1), uniq % (self.steps + 1)
         poses = self.states[u_ep, u_t, :3]
-        frames = torch.from_numpy(render(poses, self.boat[u_ep], self.size)).to(self.device)
+        frames = torch.from_numpy(render(poses, self.boat[u_ep], self.size, self.hull_scale)).to(self.device)
         hist = self.actions[ep[:, None], t[:, None] + np.arange(-HISTORY, 0)[None, :]]
         fut = self.actions[ep[:, None], t[:, None] + np.arange(self.horizon)[None, :]]
         target = pose_targets(self.states[ep[:, None], t[:, None] + np.arange(self.horizon + 1)[None, :]])
@@ -115,7 +125,7 @@ class WindowBatcher:
         key = ep[:, None] * (self.steps + 1) + t[:, None] + offsets[None, :]
         uniq, inverse = torch.unique(key, return_inverse=True)
         u_ep, u_t = uniq // (self.steps + 1), uniq % (self.steps + 1)
-        frames = render(d["states"][u_ep, u_t, :3], d["boat"][u_ep], self.size)
+        frames = render(d["states"][u_ep, u_t, :3], d["boat"][u_ep], self.size, self.hull_scale)
         hist_t = t[:, None] + torch.arange(-HISTORY, 0, device=self.device)[None, :]
         fut_t = t[:, None] + torch.arange(self.horizon, device=self.device)[None, :]
         tgt_t = t[:, None] + torch.arange(self.horizon + 1, device=self.device)[None, :]

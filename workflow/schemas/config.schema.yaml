@@ -196,9 +196,14 @@ properties:
   render:
     type: object
     additionalProperties: false
-    required: [size]
+    required: [size, hull_scale]
     properties:
       size: {type: integer, minimum: 16, maximum: 512, description: "image side [px]"}
+      hull_scale:
+        description: "the hull drawn this many times its size (only the picture), or auto: 160 / size"
+        oneOf:
+          - {const: auto}
+          - {type: number, exclusiveMinimum: 0, maximum: 20}
   windows:
     type: object
     additionalProperties: false

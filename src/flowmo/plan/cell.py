@@ -102,7 +102,7 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file
         device = resolve_device(cfg["plan"]["device"], "plan.device")
         model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
         settings, replan_every = planner_settings(cfg["plan"]["planner"])
-        predictor = ModelPredictor(model, boats, made["image_size"], device=device)
+        predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"])
         planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner", method, boat,
                                                                           task, flow))
         log(f"{method}/{boat}/{task}/{flow}: {n} episodes, planner {settings}, replanning every {replan_every} "

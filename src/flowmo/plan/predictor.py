@@ -28,11 +28,12 @@ def _repeat(state, n: int):
 
 
 class ModelPredictor:
-    def __init__(self, model, boats, size: int, device="cpu", chunk: int = 0):
+    def __init__(self, model, boats, size: int, device="cpu", chunk: int = 0, hull_scale: float = 1.0):
         self.model = model.eval()
         self.chunk = int(chunk)  # candidate rollouts at a time (0: all; fewer after an out-of-memory error)
         self.boats = list(boats)
         self.size = int(size)
+        self.hull_scale = float(hull_scale)  # the hull's drawn scale in the frames the model was trained on
         self.device = torch.device(device)
         self.dtype = next(model.parameters()).dtype  # actions in the model's own precision (float32 as trained)
         self.cols = torch.as_tensor(np.asarray(model.offsets) + HISTORY - 1, device=self.device)
@@ -43,8 +44,10 @@ class ModelPredictor:
     def observe(self, state: np.ndarray, action: np.ndarray | None = None) -> None:
         """The simulator's new true state (n, 9) (rendered, never read otherwise) and the action that led to it."""
         poses = state[:, :3]
-        frames = render(torch.as_tensor(poses, device=self.device), self.boats, self.size) \
-            if self.device.type != "cpu" else torch.from_numpy(render(poses, self.boats, self.size))
+        if self.device.type != "cpu":
+            frames = render(torch.as_tensor(poses, device=self.device), self.boats, self.size, self.hull_scale)
+        else:
+            frames = torch.from_numpy(render(poses, self.boats, self.size, self.hull_scale))
         with torch.no_grad():
             e = self.model.encoder(frames)
         if self.emb is None:
