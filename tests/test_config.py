@@ -77,6 +77,26 @@ def test_job_config_holds_exactly_what_the_stage_reads(cfg):
         job_config(cfg, name, **ids)
 
 
+def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
+    """``render.hull_scale`` changes only the picture: the trainings, evaluations and learned cells (and the
+    numbers and claims that gather them) depend on it; the datasets, the LOS cells and the figures of the
+    simulator do not."""
+    from flowmo.stages import STAGES, job_config
+
+    other = copy.deepcopy(cfg)
+    other["render"]["hull_scale"] = 2.5
+    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none"}
+    changed = {name for name, st in STAGES.items()
+               if job_config(cfg, name, **{k: ids[k] for k in st.ids})
+               != job_config(other, name, **{k: ids[k] for k in st.ids})}
+    assert changed == {"train", "evaluate", "ablation", "probes", "plan_cell_learned", "paper_numbers", "claims"}
+    for bad in ("large", 0, -1):
+        wrong = copy.deepcopy(cfg)
+        wrong["render"]["hull_scale"] = bad
+        with pytest.raises(ConfigError, match="hull_scale"):
+            validate(wrong)
+
+
 def test_run_config_is_named_by_its_content_and_refused_when_damaged(cfg, tmp_path):
     from flowmo.config import read_run_config, write_run_config
 

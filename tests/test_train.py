@@ -89,10 +89,12 @@ BAR = 0.7
 #: Models that do not yet reach the bar within the test profile's training (strict: the day one does, its
 #: test fails as an XPASS and the mark must go), with what was measured.
 NOT_YET = {"tdmpc2": (
-    "TD-MPC2-style's non-residual SimNorm dynamics carry the position slowly: measured at the test profile "
-    "(centre 0.104, bar 0.073), 0.100 after 300 steps of batch 8, 0.091 after 500 (the test profile), 0.088 "
-    "after 600, 0.086 after 1,200 (its current pose by then 0.024: the rollout loses it), 0.075 after 600 "
-    "steps of batch 16; at 500 the other three pass (paper/PROTOCOL.md section 18, \"TD-MPC2's layers\")")}
+    "TD-MPC2-style's non-residual SimNorm dynamics carry the position slowly, whatever the picture: measured at "
+    "the test profile (centre 0.104, bar 0.073), with the hull at its true size 0.100 after 300 steps of batch 8, "
+    "0.091 after 500 (the test profile), 0.088 after 600, 0.086 after 1,200 (its current pose by then 0.024: "
+    "the rollout loses it), 0.075 after 600 steps of batch 16; with the hull at the paper's pixel size "
+    "(render.hull_scale auto) 0.086 after 500, where the other three reach 0.028, 0.038 and 0.044 "
+    "(paper/PROTOCOL.md section 18, \"TD-MPC2's layers\" and \"The hull at the paper's pixel size\")")}
 
 
 @pytest.mark.parametrize("name", [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[m]))
@@ -224,6 +226,10 @@ def test_bad_model_files_are_refused(cfg, data_dir, tmp_path):
         other[section][key] = value
         with pytest.raises(CheckpointError, match=f"made with {what} {cfg[section][key]}, but the config says {value}"):
             load_model(good, "lewm", other)
+    other = copy.deepcopy(cfg)
+    other["render"]["hull_scale"] = 2.5  # the same image size, the hull drawn otherwise: other frames
+    with pytest.raises(CheckpointError, match="made with the hull drawn at scale .*, but the config says 2.5"):
+        load_model(good, "lewm", other)
     bad = tmp_path / "truncated.pt"
     bad.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
     with pytest.raises(CheckpointError, match="truncated.pt: unreadable or corrupt"):
