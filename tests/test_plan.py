@@ -259,15 +259,15 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
     ds = load_dataset(data)
     ep, t = 0, 40
     boat = BOATS[int(ds["boat"][ep])]
-    k = hull_scale_for(cfg["render"])  # the frames as the model was trained on them
-    pred = ModelPredictor(model, [boat], cfg["render"]["size"], hull_scale=k)
+    hull = hull_scale_for(cfg["render"])  # the frames as the model was trained on them
+    pred = ModelPredictor(model, [boat], cfg["render"]["size"], hull_scale=hull)
     # from frame t - 32 on, so the 32 actions the predictor holds are a_{t-32..t-1}, the window's history
     # actions (the first observed frame, t - 32, has no action before it and leaves the history)
     pred.observe(ds["states"][ep, t - HISTORY][None])
     for k in range(t - HISTORY + 1, t + 1):
         pred.observe(ds["states"][ep, k][None], ds["actions"][ep, k - 1][None])
     fut = ds["actions"][ep, t:t + 5][None, None]
-    b = WindowBatcher(ds, 5, cfg["render"]["size"], hull_scale=k).batch(np.array([[ep, t]]), model.offsets)
+    b = WindowBatcher(ds, 5, cfg["render"]["size"], hull_scale=hull).batch(np.array([[ep, t]]), model.offsets)
     wide = widened(b)
     with torch.no_grad():  # the window's forward pass, in float32 and, as the exact reference, in float64
         ref, _ = model(b["frames"], b["index"], b["hist_actions"], b["fut_actions"])
