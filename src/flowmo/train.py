@@ -254,12 +254,16 @@ def load_checkpoint(path, fmt: str) -> dict:
     return obj
 
 
+def _frames(cfg: dict) -> dict:
+    """What a model's frames were drawn with: the image size and the hull's drawn scale."""
+    return {"image_size": int(cfg["render"]["size"]), "hull_scale": hull_scale_for(cfg["render"])}
+
+
 def made_with(cfg: dict, name: str) -> dict:
     """What a model file records of how its model was made: the image size and the hull's drawn scale in its
     frames, the history and horizon of its windows and its architecture."""
     arch = model_section(cfg, name)
-    return {"image_size": int(cfg["render"]["size"]), "hull_scale": hull_scale_for(cfg["render"]), "history": HISTORY,
-            "horizon": int(cfg["windows"]["horizon"]),
+    return {**_frames(cfg), "history": HISTORY, "horizon": int(cfg["windows"]["horizon"]),
             "arch": {k: arch[k] for k in sorted(arch)}}  # sorted: the same bytes however the config was ordered
 
 
@@ -274,7 +278,7 @@ def load_model(path, expect_model: str, cfg: dict, device="cpu"):
     name = obj["model"]
     if name != expect_model:
         raise CheckpointError(f"{path}: holds model {name!r}, expected {expect_model!r}")
-    want = {"image_size": int(cfg["render"]["size"]), "hull_scale": hull_scale_for(cfg["render"]), "history": HISTORY}
+    want = {**_frames(cfg), "history": HISTORY}
     if "windows" in cfg:
         want["horizon"] = int(cfg["windows"]["horizon"])
     if name in cfg.get("models", {}):
