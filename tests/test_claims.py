@@ -51,8 +51,14 @@ def _errors(values: dict, rng) -> dict:
     return out
 
 
+def rising(boat, task, flow, i, n) -> float:
+    """Planted flow strength: rising with the episode's index in its cell, so the first ones, which succeed,
+    meet the weakest flows (failure rises with strength under every method that fails at all)."""
+    return 0.05 + 0.6 * (i + 0.5) / n
+
+
 def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, plan=None, twin_spread=0.1,
-            flip_episodes=None):
+            flip_episodes=None, strength=rising):
     """A results tree with the planted values; returns the inputs of ``write_claims`` (and the files the
     paper's numbers read)."""
     from flowmo.evaluate import write_errors
@@ -88,15 +94,16 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
         (root / "data" / split).mkdir(parents=True, exist_ok=True)
         manifest = {"n_episodes": n, "steps": cfg["data"]["steps"]}
         (root / "data" / split / "manifest.json").write_text(json.dumps(manifest))
-    # planning: per cell, round(p n) successes (the first ones), the twin's success moved up in "none" and down
-    # in "vortex" by ``twin_spread`` (its flow sensitivity), constant distance, energy and steps
+    # planning: per cell, round(p n) successes (the first ones), the twin's success moved up in every other flow
+    # family and down in the rest by ``twin_spread`` (its flow sensitivity; the mean stays Table 1's), constant
+    # distance, energy and steps
     n = int(cfg["plan"]["episodes"])
     lines = []
     for (m, b), (p, dist, energy, steps) in plan.items():
         for t in cfg["plan"]["tasks"]:
             for f in cfg["plan"]["flows"]:
                 d = min(twin_spread, p, 1 - p) if b == "twin" else 0.0
-                q = p + d if f == "none" else p - d if f == "vortex" else p
+                q = p + d if cfg["plan"]["flows"].index(f) % 2 == 0 else p - d
                 k = int(round(q * n))
                 for i in range(n):
                     ok = i < k
@@ -105,9 +112,13 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
                     lines.append([m, b, t, f, i, int(ok), dist, energy, int(round(steps))])
     cells = root / "plan/all_cells.csv"
     write_csv(cells, CSV_COLUMNS, lines)
+    write_csv(root / "plan/flow_strength.csv", ["boat", "task", "flow", "episode", "strength"],
+              [[b, t, f, i, f"{strength(b, t, f, i, n):.6f}"] for b in ("twin", "triangle")
+               for t in cfg["plan"]["tasks"] for f in cfg["plan"]["flows"] for i in range(n)])
     summarize(cells, summary=root / "plan/summary.csv", episodes=root / "plan/episodes.csv")
     return {**files, "ablation_errors": ev / "errors" / "ablation.npz", "probes": ev / "probes.csv",
-            "plan_episodes": root / "plan/episodes.csv", "params": root / "tables/params.csv",
+            "plan_episodes": root / "plan/episodes.csv", "flow_strength": root / "plan/flow_strength.csv",
+            "params": root / "tables/params.csv",
             "train_data": root / "data/train", "test_data": root / "data/test"}
 
 
@@ -141,21 +152,43 @@ def test_no_claim_is_checked_twice():
     assert len(set(texts)) == len(texts)
 
 
-#: One representative claim in each of the four verdicts (planted: within tolerance, significant but outside,
-#: an interval spanning zero, a reversal).
-FOUR_WAYS = {
-    "reproduced": {},
-    "direction": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.10}}},
+#: One representative claim in each of the five verdicts of a directional claim (planted: within tolerance;
+#: significant with the gain outside its tolerance; the issue's own example of a magnitude far off, a 32 % gain
+#: measured as 3 %; an interval spanning zero; a reversal).
+FIVE_WAYS = {
+    "reproduced": ("lowest_pos20", {}),
+    # 0.125 m: within tolerance of 0.151, but 44 % below TD-MPC2's 0.223 against the paper's 32 % (band 24-40 %,
+    # far band 16-48 %)
+    "direction": ("lowest_pos20", {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.125}}}),
+    # 0.413 m against PlaNet/RSSM's 0.426: significantly lower, by 3 % where the paper has 19 %
+    "direction, magnitude not reproduced": (
+        "lowest_pos60", {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@60": 0.413}}}),
     # FlowMo-WM 0.0005 m ahead of TD-MPC2, well inside the noise: a point above zero, an interval across it
-    "inconclusive": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.2225}}},
-    "contradicted": {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.40}}},
+    "inconclusive": ("lowest_pos20",
+                     {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.2225}}}),
+    "contradicted": ("lowest_pos20",
+                     {"prediction": {**PREDICTION, "flowmo": {**PREDICTION["flowmo"], "pos@20": 0.40}}}),
 }
 
 
-@pytest.mark.parametrize("expect", FOUR_WAYS)
+@pytest.mark.parametrize("expect", FIVE_WAYS)
 def test_each_verdict_on_planted_prediction_errors(expect, tmp_path):
-    got, _ = judge(tmp_path, **FOUR_WAYS[expect])
-    assert got["lowest_pos20"]["verdict"] == expect, got["lowest_pos20"]
+    claim, plant = FIVE_WAYS[expect]
+    got, lines = judge(tmp_path, **plant)
+    assert got[claim]["verdict"] == expect, got[claim]
+    magnitude = {"reproduced": "within", "direction": "outside", "direction, magnitude not reproduced": "far outside"}
+    if expect in magnitude:
+        assert got[claim]["magnitude"] == magnitude[expect], got[claim]
+    if expect == "direction, magnitude not reproduced":
+        assert "1 direction, magnitude not reproduced" in lines.splitlines()[0], "counted apart in the summary"
+
+
+def test_magnitudes_are_not_judged_at_a_profile_that_is_not_the_papers(tmp_path):
+    """The default profile's learned values are not comparable: a 3 % gain stays "direction" there."""
+    cfg = copy.deepcopy(DEFAULT_CFG)
+    cfg["plan"]["episodes"] = 50
+    got, _ = judge(tmp_path, cfg=cfg, **FIVE_WAYS["direction, magnitude not reproduced"][1])
+    assert got["lowest_pos60"]["verdict"] == "direction" and got["lowest_pos60"]["magnitude"] == "not comparable"
 
 
 def _plan_with(key, **change):
@@ -184,13 +217,15 @@ REVERSED = {
              ("flowmo", "triangle"): [0.6, 0.52, 209.4, 218.1], ("rssm", "triangle"): [0.5, 0.623, 248.2, 223.8]},
     # every method's triangle fails in every shear episode: the triangle the flow-sensitive boat
     "flip_episodes": {(m, "triangle"): (lambda t, f, i, ok: ok and f != "shear") for m in METHODS},
+    # the twin's failures meet its weakest flows: failure falls with strength, and the twin's falls most
+    "strength": lambda b, t, f, i, n: rising(b, t, f, i, n) if b == "triangle" else 0.7 - rising(b, t, f, i, n),
 }
 
 
 def test_every_directional_claim_turns_to_contradicted_on_planted_reversals(tmp_path, paper_run):
     got, _ = judge(tmp_path, **REVERSED)
     directional = [c.id for c in claims() if c.group != "Table 1" and c.effect is not None]
-    assert len(directional) == 24
+    assert len(directional) == 29
     assert all(paper_run[0][c]["verdict"] == "reproduced" for c in directional)
     assert {c: got[c]["verdict"] for c in directional} == dict.fromkeys(directional, "contradicted")
 
@@ -322,3 +357,90 @@ def test_paper_prose_follows_the_verdicts(tmp_path):
     m = numbers(tmp_path / "default", cfg=cfg)
     assert "Built from the custom profile" in m["ProfileBanner"] and "1{,}200 (paper: 2{,}400)" in m["ProfileBanner"]
     assert "Claims (profile: custom)" in m["ProfileBanner"] and m["ProtocolName"] == "this run (custom profile)"
+
+
+def test_probes_near_zero_need_a_positive_control(tmp_path):
+    """A model that decodes nothing (momentum R^2 near zero, as an untrained one gives) must not pass "flow not
+    decodable"; the same flow probes pass beside a decodable momentum probe."""
+    got, _ = judge(tmp_path / "dead", probes={**PROBES, "momentum": (0.02, -0.01, 0.05)})
+    for claim in ("local_flow_near_zero", "drift_near_zero", "local_flow_near_zero_c", "drift_near_zero_c"):
+        assert got[claim]["verdict"] == "inconclusive", got[claim]
+        assert "positive control" in got[claim]["note"] and "not above 0.1" in got[claim]["note"]
+    assert got["momentum_decodable"]["verdict"] == "contradicted"
+    got, _ = judge(tmp_path / "alive")
+    assert got["local_flow_near_zero_c"]["verdict"] == "reproduced" and "above 0.1" in got["local_flow_near_zero_c"][
+        "note"]
+
+
+def _random_outcomes(rate: dict, seed: int):
+    """flip_episodes callbacks: each episode of a (method, boat) a success with probability rate[(method, boat)]
+    (a function of the flow family), drawn once per (task, family, episode)."""
+    rng = np.random.default_rng(seed)
+    draws = {}
+
+    def make(key):
+        def flip(t, f, i, ok):
+            u = draws.setdefault((key, t, f, i), rng.random())
+            return bool(u < rate[key](f))
+        return flip
+    return {key: make(key) for key in rate}
+
+
+def test_flow_sensitivity_passes_a_real_effect_and_not_binomial_noise_at_the_default_counts(tmp_path):
+    """At the default profile's 2 episodes per cell (8 per family): a FlowMo-WM twin at 50 % in every family and a
+    triangle at 95 % (the max - min range would call the twin far more flow-sensitive) is not significant; a twin
+    failing in every other family is."""
+    cfg = copy.deepcopy(DEFAULT_CFG)
+    flows = cfg["plan"]["flows"]
+    noise = _random_outcomes({("flowmo", "twin"): lambda f: 0.5, ("flowmo", "triangle"): lambda f: 0.95}, 3)
+    got, _ = judge(tmp_path / "noise", cfg=cfg, flip_episodes=noise, twin_spread=0.0)
+    row = got["flow_sensitive_flowmo"]
+    assert row["verdict"] == "inconclusive", row
+    ranges = re.search(r"failure range \(max - min\), for reference: twin ([\d.]+).*triangle ([\d.]+)", row["note"])
+    assert float(ranges[1]) - float(ranges[2]) >= 25, "the range statistic alone would have called it"
+    real = _random_outcomes({("flowmo", "twin"): lambda f: 0.9 if flows.index(f) % 2 else 0.2,
+                             ("flowmo", "triangle"): lambda f: 0.95}, 4)
+    got, _ = judge(tmp_path / "real", cfg=cfg, flip_episodes=real, twin_spread=0.0)
+    assert got["flow_sensitive_flowmo"]["verdict"] == "direction", got["flow_sensitive_flowmo"]
+    assert re.search(r"family effect \(families permuted within task\): twin p = 0\.00", got["flow_sensitive_flowmo"][
+        "note"])
+
+
+def test_the_artifacts_own_choices_are_named_where_a_reviewer_reads_the_paper_profile(tmp_path):
+    """Each choice every profile makes, with its PROTOCOL section, in config/paper.yaml, the README and the
+    claims report, and nobody calls the paper profile the paper's exact protocol."""
+    from flowmo.figures.claims import ARTIFACT_CHOICES
+
+    yaml_text = (REPO_ROOT / "config/paper.yaml").read_text()
+    readme = " ".join((REPO_ROOT / "README.md").read_text().split())
+    judge(tmp_path)
+    report = (tmp_path / "claims.md").read_text()
+    for choice, section in ARTIFACT_CHOICES:
+        assert f"{choice} (PROTOCOL {section})" in yaml_text, choice
+        assert f"{choice} (PROTOCOL {section})" in readme, choice
+        assert f"{choice} (PROTOCOL {section})" in report, choice
+    for text in (yaml_text, readme, (REPO_ROOT / "workflow/Snakefile").read_text()):
+        assert "paper's exact protocol" not in text.replace("not the paper's exact protocol", "").replace(
+            "Not the paper's exact protocol", "")
+
+
+def test_the_reports_figure_cells_are_the_episodes_own_rates(tmp_path):
+    """The claims report's figure cells: each heatmap cell the failure % of that method, boat and family's
+    episodes, each per-task cell the success % of that task's, with Wilson intervals and counts."""
+    from flowmo.stats import wilson
+
+    flip = {("lewm", "twin"): lambda t, f, i, ok: ok and not (f == "shear" and i < 20)}
+    judge(tmp_path, flip_episodes=flip)
+    md = (tmp_path / "claims.md").read_text()
+    heat = md[md.index("### Failure % per flow family (the heatmap, Figure 4): twin"):]
+    header = heat.splitlines()[2].strip("| ").split(" | ")
+    row = next(line for line in heat.splitlines() if line.startswith("| LeWorldModel |")).strip("| ").split(" | ")
+    episodes = [r for r in csv.DictReader(open(tmp_path / "plan/episodes.csv"))
+                if (r["method"], r["boat"], r["flow"]) == ("lewm", "twin", "shear")]
+    k = sum(1 - int(r["success"]) for r in episodes)
+    lo, hi = wilson(k, len(episodes))
+    assert row[header.index("shear")] == f"{100 * k / len(episodes):.1f} [{100 * lo:.1f}, {100 * hi:.1f}] " \
+                                         f"(n = {len(episodes)})"
+    tasks = md[md.index("### Per-task success % of the learned planners (Figure 3B/C): triangle"):]
+    assert tasks.splitlines()[2] == "| method | " + " | ".join(PAPER_CFG["plan"]["tasks"]) + " |"
+    assert "| Oracle-Flow LOS |" not in tasks.split("### Failure %")[0], "Figure 3B/C shows the learned planners"

@@ -511,3 +511,51 @@ def test_los_calibration_from_the_grid_cells_counts_every_episode_once_and_bins_
     summarize(*cells[:4], summary=tmp_path / "other.csv")  # a summary of other cells is refused
     with pytest.raises(PlanError, match="not of these cells"):
         write_los_calibration(*cells, cfg=cfg, summary=tmp_path / "other.csv", calibration=tmp_path / "y.csv")
+
+
+def test_failure_by_strength_bins_every_methods_episodes_by_their_own_flows_strength(tmp_path):
+    """Every grid episode gets its cell's own flow strength (the episodes drawn again, as the cells drew them),
+    each (method, boat) lands once in the bins with Wilson intervals on its failures, a method that missed an
+    episode is refused, and the figure rebuilds byte-identically."""
+    from flowmo.figures.failure_by_strength import build
+    from flowmo.io import write_csv
+    from flowmo.plan.calibration import STRENGTH_BINS, flow_strength, write_failure_by_strength
+    from flowmo.plan.cell import CSV_COLUMNS, PlanError, cell_episodes
+    from flowmo.stats import wilson
+
+    cfg = default_config()
+    cfg["plan"]["episodes"] = 6
+    rows, truth = [], {}
+    for b in ("twin", "triangle"):
+        for task, flow in (("reach", "none"), ("reach", "vortex"), ("square", "shear")):
+            _, params, flows = cell_episodes(cfg, b, task, flow)
+            for i, s in enumerate(flow_strength(b, params, flows)):
+                truth[(b, task, flow, i)] = s
+                for m in ("flowmo", "pid_los"):
+                    ok = int(s < 0.3) if m == "flowmo" else 1  # planted: FlowMo-WM fails exactly from 0.3 on
+                    rows.append([m, b, task, flow, i, ok, 0.5, 100.0, 50])
+    episodes = tmp_path / "episodes.csv"
+    write_csv(episodes, CSV_COLUMNS, rows)
+    write_failure_by_strength(cfg, episodes, tmp_path / "strength.csv", tmp_path / "table.csv")
+    got = {(r["boat"], r["task"], r["flow"], int(r["episode"])): float(r["strength"])
+           for r in csv.DictReader(open(tmp_path / "strength.csv"))}
+    assert got.keys() == truth.keys() and all(abs(got[k] - truth[k]) < 1e-6 for k in truth)
+    assert all(v == 0 for k, v in got.items() if k[2] == "none"), "still water has no strength"
+    table = list(csv.DictReader(open(tmp_path / "table.csv")))
+    for m in ("flowmo", "pid_los"):
+        for b in ("twin", "triangle"):
+            mine = [r for r in table if (r["method"], r["boat"]) == (m, b)]
+            assert sum(int(r["episodes"]) for r in mine) == 18 and len(mine) <= len(STRENGTH_BINS) - 1
+            for r in mine:
+                k, n = int(r["failures"]), int(r["episodes"])
+                lo, hi = wilson(k, n)
+                assert (float(r["lo_pct"]), float(r["hi_pct"])) == (round(100 * lo, 2), round(100 * hi, 2))
+                expect = 0.0 if m == "pid_los" else (100.0 if float(r["bin"][:3]) >= 0.3 else 0.0)
+                assert float(r["failure_pct"]) == expect, r
+    build(tmp_path / "table.csv", tmp_path / "a.pdf", tmp_path / "a.png")
+    build(tmp_path / "table.csv", tmp_path / "b.pdf", tmp_path / "b.png")
+    assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    write_csv(episodes, CSV_COLUMNS, rows[:-1])
+    with pytest.raises(PlanError, match="did not meet every episode"):
+        write_failure_by_strength(cfg, episodes, tmp_path / "s2.csv", tmp_path / "t2.csv")

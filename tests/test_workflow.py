@@ -8,6 +8,8 @@ from conftest import REPO_MARK, TEST_PROFILE, snakemake
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
+from flowmo.figures.claims import VERDICTS
+from flowmo.figures.claims import claims as claims_catalogue
 from flowmo.models import MODELS
 
 
@@ -61,7 +63,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
         | reports
     planning = {"summarize_plan", "los_calibration", "fig_los_calibration", "tab_planning", "fig_failure_by_flow",
-                "fig_prediction_success"} | reports
+                "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength"} | reports
     got = planned(workdir, render)
     assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
         | planning, "images change: models retrain, learned cells replan, LOS cells stay"
@@ -156,8 +158,7 @@ def test_tables_figures_numbers_and_claims(workdir):
     claims = (workdir / "results" / "claims.md").read_text()
     assert claims.startswith("# Claims (profile: test): ") and "## Table 1, entry by entry" in claims
     rows = list(csv.DictReader(open(workdir / "results" / "claims.csv")))
-    assert len(rows) == 105 and {r["verdict"] for r in rows} <= {"reproduced", "direction", "inconclusive",
-                                                                 "contradicted", "not comparable"}
+    assert len(rows) == len(claims_catalogue()) and {r["verdict"] for r in rows} <= set(VERDICTS)
     assert next(r for r in rows if r["id"] == "params_matched")["verdict"] == "reproduced", "the paper's models"
     assert "\\newcommand{\\ProfileBanner}{\\noindent\\fbox" in numbers and "Built from the test profile" in numbers
     proc = snakemake(workdir, "--report", "results/report.html", "--configfile", str(TEST_PROFILE))

@@ -11,6 +11,10 @@
 * ``boot_r2``: a coefficient of determination under those resamples, all at once
   as matrix products.
 * ``mcnemar``: the exact McNemar test of two success indicators on the same episodes.
+* ``family_variance``: the between-family variance of success rates with the binomial noise taken out, for
+  many outcome vectors at once; ``family_effect_test`` and ``boat_dispersion_test``: permutation tests of a
+  family effect (families permuted within task) and of one boat's family variance above another's (boat labels
+  permuted within each (task, family) cell).
 """
 
 from __future__ import annotations
@@ -111,3 +115,87 @@ def mcnemar(a, b) -> dict:
         return {"a_only": 0, "b_only": 0, "p": 1.0}
     tail = sum(comb(n, k) for k in range(min(n10, n01) + 1)) / 2 ** n
     return {"a_only": n10, "b_only": n01, "p": min(1.0, 2 * tail)}
+
+
+def _one_hot(labels) -> tuple[np.ndarray, np.ndarray]:
+    """(levels, (N, L) indicator matrix) of ``labels`` (N,), levels sorted."""
+    levels, inv = np.unique(np.asarray(labels), return_inverse=True)
+    return levels, (inv[:, None] == np.arange(len(levels))[None, :]).astype(np.float64)
+
+
+def family_variance(success: np.ndarray, family, cell, weights=None) -> np.ndarray:
+    """The variance across flow families of the true success rates, estimated without the binomial noise.
+
+    ``success`` (..., N) 0/1 outcomes of N episodes (any leading axes: permutations, resamples); ``family``
+    (N,) their flow families and ``cell`` (N,) their (task, family) cells, nested in the families. With p_f
+    family f's observed rate, the sample variance of the p_f over the F families (ddof 1) has expectation
+    var(true rates) + mean_f Var(p_f). Var(p_f) = sum over f's cells c of n_c p_c (1 - p_c) / n_f^2, whose
+    unbiased estimate takes n_c / (n_c - 1) p_c (1 - p_c) per cell (cells of one episode: the family's episodes
+    taken as one binomial). So the estimate is unbiased: about 0 for a boat whose failures do not depend on the
+    family, whatever its mean success (a 100 % boat gives exactly 0), unlike a max - min range, which binomial
+    noise alone inflates for a mid-range boat. Fractions squared; may be negative. ``weights`` (..., N): each
+    episode's count in a bootstrap resample (``stratified_draws``, by cell)."""
+    s = np.asarray(success, dtype=np.float64)
+    w = np.ones(s.shape[-1]) if weights is None else np.asarray(weights, dtype=np.float64)
+    _, fam = _one_hot(family)
+    _, cel = _one_hot(cell)
+    if np.any((cel.T @ fam > 0).sum(axis=1) != 1):
+        raise ValueError("every (task, family) cell must lie in one family")
+    n_f, n_c = w @ fam, w @ cel
+    p_f = ((w * s) @ fam) / n_f
+    if np.min(n_c) >= 2:
+        p_c = ((w * s) @ cel) / n_c
+        per_cell = n_c * n_c / (n_c - 1) * p_c * (1 - p_c)  # n_c x the unbiased p_c (1 - p_c)
+        noise = (per_cell @ ((cel.T @ fam) > 0).astype(np.float64)) / n_f ** 2
+    else:
+        noise = p_f * (1 - p_f) / np.maximum(n_f - 1, 1)
+    return p_f.var(axis=-1, ddof=1) - noise.mean(axis=-1)
+
+
+def _shuffle_within(groups, n_perm: int, rng) -> np.ndarray:
+    """(n_perm, N) index arrays, each a permutation of the N items that keeps every item in its group."""
+    groups = np.asarray(groups)
+    out = np.tile(np.arange(len(groups)), (int(n_perm), 1))
+    for g in np.unique(groups):
+        idx = np.flatnonzero(groups == g)
+        keys = rng.random((int(n_perm), len(idx)))
+        out[:, idx] = idx[np.argsort(keys, axis=1)]
+    return out
+
+
+def _p_values(observed: float, null: np.ndarray) -> tuple[float, float]:
+    """One-sided permutation p values (greater, less), counting the observed arrangement among the null's."""
+    n = len(null)
+    return (1 + int((null >= observed - 1e-12).sum())) / (n + 1), (1 + int((null <= observed + 1e-12).sum())) / (n + 1)
+
+
+def family_effect_test(success, family, task, n_perm: int, rng) -> dict:
+    """Does success depend on the flow family? The observed rates' variance across families against its
+    distribution with the families permuted within each task (the null: given the task, the family does not
+    matter; exact for any success rate and any episode count). Returns the statistic (the family rates' sample
+    variance, fractions squared) and the one-sided p value of "more variance than chance"."""
+    s = np.asarray(success, dtype=np.float64)
+    _, fam = _one_hot(family)
+    stat = lambda x: ((x @ fam) / fam.sum(axis=0)).var(axis=-1, ddof=1)  # noqa: E731
+    null = stat(s[_shuffle_within(task, n_perm, rng)])
+    return {"variance": float(stat(s)), "p": _p_values(float(stat(s)), null)[0]}
+
+
+def boat_dispersion_test(a, b, family, cell, n_perm: int, rng) -> dict:
+    """Is boat ``a``'s between-family variance of success (``family_variance``) above boat ``b``'s? ``a`` and
+    ``b`` (N,) outcomes on the same grid (``family``, ``cell`` per episode). The null distribution of the
+    difference comes from the data: the two boats' outcomes of each cell pooled and dealt out again at random
+    (boat labels permuted within each (task, family) cell). Returns the difference and each boat's variance
+    (fractions squared) and the one-sided p values ``p_greater`` (a above b) and ``p_less``."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"the two boats need outcomes on the same grid, got shapes {a.shape} and {b.shape}")
+    family, cell = np.asarray(family), np.asarray(cell)
+    va, vb = float(family_variance(a, family, cell)), float(family_variance(b, family, cell))
+    both = np.concatenate([a, b])
+    perm = _shuffle_within(np.concatenate([cell, cell]), n_perm, rng)
+    dealt = both[perm]
+    n = len(a)
+    null = family_variance(dealt[:, :n], family, cell) - family_variance(dealt[:, n:], family, cell)
+    greater, less = _p_values(va - vb, null)
+    return {"difference": va - vb, "a": va, "b": vb, "p_greater": greater, "p_less": less}

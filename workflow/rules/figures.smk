@@ -133,6 +133,24 @@ rule fig_los_calibration:
         "--out png={output.png} > {log} 2>&1"
 
 
+rule fig_failure_by_strength:
+    input:
+        table="results/plan/failure_by_strength.csv",
+        module=figure_module("fig_failure_by_strength"),
+    output:
+        pdf="figures/failure_by_strength.pdf",
+        png=report("figures/failure_by_strength.png", caption="../report/failure_by_strength.rst", category="Figures"),
+    log:
+        "results/logs/figures/fig_failure_by_strength.log",
+    benchmark:
+        "results/benchmarks/figures/fig_failure_by_strength.tsv"
+    conda:
+        CONDA_ENV
+    shell:
+        "flowmo fig-failure-by-strength --in table={input.table} --out pdf={output.pdf} --out png={output.png} "
+        "> {log} 2>&1"
+
+
 rule fig_qualitative_rollouts:
     input:
         unpack(qualitative_inputs),

@@ -45,6 +45,7 @@ CLAIM_INPUTS = {
     "ablation_errors": "results/eval/errors/ablation.npz",
     "probes": "results/eval/probes.csv",
     "plan_episodes": "results/plan/episodes.csv",
+    "flow_strength": "results/plan/flow_strength.csv",
     "params": "results/tables/params.csv",
     "train_data": "results/data/train",
     "test_data": "results/data/test",

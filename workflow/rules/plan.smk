@@ -80,3 +80,22 @@ rule los_calibration:
         cfg=job("los_calibration"),
     shell:
         "flowmo los-calibration {input.cells} --in summary={input.summary} --out calibration={output} > {log} 2>&1"
+
+
+rule failure_by_strength:
+    input:
+        "results/plan/episodes.csv",
+    output:
+        strengths="results/plan/flow_strength.csv",
+        table="results/plan/failure_by_strength.csv",
+    log:
+        "results/logs/plan/failure_by_strength.log",
+    benchmark:
+        "results/benchmarks/plan/failure_by_strength.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=job("failure_by_strength"),
+    shell:
+        "flowmo failure-by-strength --in episodes={input} --out strengths={output.strengths} "
+        "--out table={output.table} > {log} 2>&1"

@@ -10,8 +10,19 @@ against. Its verdict (``verdict``):
   (``TOLERANCES``) of the paper's;
 * **direction**: the effect is significant, but a value lies outside its tolerance, or the run's protocol for
   the claim is not the paper's (``PROTOCOLS``), so its values are not comparable;
+* **direction, magnitude not reproduced**: the effect is significant and the run's protocol is the paper's,
+  but a value lies *far* outside its tolerance: its whole interval misses the band of ``far`` times the
+  tolerance (``TOLERANCES``). The summary lines count it apart from both *reproduced* and *direction*;
 * **inconclusive**: the effect's interval spans zero;
 * **contradicted**: the interval lies below zero: significant the other way.
+
+A claim whose direction is decided by a permutation test (the flow sensitivity: ``Claim.test``) reads the
+test's one-sided p values in place of the interval: significant where the one in the paper's direction is
+below 2.5 %, contradicted where the other one is. A claim with a *positive control* (the probes' "not
+decodable": ``Claim.control``) is inconclusive wherever its control fails, whatever its effect.
+
+Each row also reports its *magnitude*: *within* (every value within tolerance), *outside*, *far outside*, or
+*not comparable* (the protocol is not the paper's; empty for a claim without values).
 
 A claim without a direction (a Table 1 entry, a count, a parameter count) is a value alone: reproduced within
 tolerance; contradicted where its whole interval lies outside the tolerance band; inconclusive otherwise; and
@@ -38,20 +49,44 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.figures.common import FigureError, read_csv
 from flowmo.io import atomic_write_text, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, METHODS, MODELS, TASKS, reported_horizon
-from flowmo.stats import boot_episode_mean, episode_resamples, mcnemar, percentile_interval, stratified_draws, wilson
+from flowmo.seeding import rng_for
+from flowmo.stats import (
+    boat_dispersion_test,
+    boot_episode_mean,
+    episode_resamples,
+    family_effect_test,
+    family_variance,
+    mcnemar,
+    percentile_interval,
+    stratified_draws,
+    wilson,
+)
 
-#: Tolerance of each kind of value: (tolerance, relative?, why).
+#: Tolerance of each kind of value: (tolerance, relative?, far, why). ``far``: how many tolerances away a value
+#: must lie, its whole interval beyond them, for its magnitude to be "far outside" (a significant effect then
+#: reads "direction, magnitude not reproduced" at a comparable profile); the reason for each follows its ";".
 TOLERANCES = {
-    "prediction": (0.25, True, "errors of a retrained model vary with seed and hardware; a quarter keeps the "
-                               "paper's ordering gaps (15-30 %) distinguishable"),
-    "ablation": (0.25, True, "as for prediction: the same model's errors under another context"),
-    "r2": (0.15, False, "R^2 is bounded and compared absolutely; 0.15 separates 'substantial' from 'near zero'"),
-    "success": (5.0, False, "points: about twice the 95 % Wilson half-width at the paper's 2,000 episodes"),
-    "distance": (0.25, True, "final distance mixes near-goal and failed episodes, so it moves more than success"),
-    "energy": (0.30, True, "energy is sum ||a||^2, quadratic in the commands: the noisiest of the four columns"),
-    "steps": (0.20, True, "steps to success are bounded by the step limit and vary less than energy"),
-    "params": (0.001, True, "the architectures are specified: counts must agree to 0.1 %"),
-    "count": (0.0, False, "protocol counts are exact"),
+    "prediction": (0.25, True, 2.0, "errors of a retrained model vary with seed and hardware; a quarter keeps the "
+                                    "paper's ordering gaps (15-30 %) distinguishable; far at half the paper's "
+                                    "value: twice what seed and hardware were seen to move an error (one commit "
+                                    "on two machines: pos@60 1.165 and 1.274 m, 9 %)"),
+    "ablation": (0.25, True, 2.0, "as for prediction: the same model's errors under another context; far as for "
+                                  "prediction"),
+    "r2": (0.15, False, 2.0, "R^2 is bounded and compared absolutely; 0.15 separates 'substantial' from 'near "
+                             "zero'; far at 0.3: a probe that far from the paper's R^2 decodes a different share "
+                             "of the target, not the same share with noise"),
+    "success": (5.0, False, 3.0, "points: about twice the 95 % Wilson half-width at the paper's 2,000 episodes; "
+                                 "far at 15 points: beyond what the planner's sampling moved a method's success "
+                                 "at a fixed budget (the ceiling runs, PROTOCOL 16)"),
+    "distance": (0.25, True, 2.0, "final distance mixes near-goal and failed episodes, so it moves more than "
+                                  "success; far at half the paper's value"),
+    "energy": (0.30, True, 2.0, "energy is sum ||a||^2, quadratic in the commands: the noisiest of the four "
+                                "columns; far at 60 % of the paper's value"),
+    "steps": (0.20, True, 2.0, "steps to success are bounded by the step limit and vary less than energy; far at "
+                               "40 %"),
+    "params": (0.001, True, 10.0, "the architectures are specified: counts must agree to 0.1 %; far at 1 %: a "
+                                  "different architecture, not a rounding"),
+    "count": (0.0, False, 1.0, "protocol counts are exact; any difference is far"),
 }
 #: The config paths on which a claim's value depends (sample sizes aside): its values are comparable with the
 #: paper's only where the run's config equals the paper profile's on all of them.
@@ -67,7 +102,29 @@ PROTOCOLS = {
 PROFILES = {"default": ("config/config.yaml",), "paper": ("config/config.yaml", "config/paper.yaml"),
             "test": ("config/config.yaml", "config/test.yaml")}
 NEAR_ZERO = 0.1  # a probe R^2 below this is "near-zero"
-VERDICTS = ("reproduced", "direction", "inconclusive", "contradicted", "not comparable")
+#: A "not decodable" probe is informative only where the same features decode momentum: the momentum probe's
+#: R^2 interval must lie above this floor, the same line that calls a flow probe near zero, so that the two
+#: intervals sit on either side of it (else an untrained model, which decodes nothing, would pass).
+POSITIVE_CONTROL = NEAR_ZERO
+ALPHA = 0.025  # one-sided level of a permutation test's verdict: two-sided 5 %, as the 95 % intervals
+MAGNITUDE_FAR = "direction, magnitude not reproduced"
+VERDICTS = ("reproduced", "direction", MAGNITUDE_FAR, "inconclusive", "contradicted", "not comparable")
+#: What "comparable" means: the run's config equals ``config/paper.yaml`` on a claim's paths: the paper's
+#: protocol as this artifact implements it, which makes these choices in every profile (paper/PROTOCOL.md).
+ARTIFACT_CHOICES = (
+    ("GroupNorm after each encoder convolution", 9),
+    ("positions standardized in the loss by 2.887 m", 10),
+    ("the hull drawn with a red heading mark", 7),
+    ("iCEM-style sampling: coloured noise and elites carried between rounds", 16),
+    ("station keeping held for 30 steps", 12),
+)
+
+
+def choices_sentence() -> str:
+    """One sentence: what "comparable" means, and the artifact's own choices in every profile."""
+    listed = "; ".join(f"{c} (PROTOCOL {n})" for c, n in ARTIFACT_CHOICES)
+    return ("Comparable means the paper's protocol as this artifact implements it (config/paper.yaml), not the "
+            f"paper's exact protocol: every profile makes these choices of its own: {listed}.")
 LEVEL = 0.95
 
 
@@ -124,7 +181,8 @@ def gain_pct(mine: Boot, closest: Boot) -> Boot:
 class Evidence:
     """The results the claims are judged on, with the bootstrap resamples that make their intervals."""
 
-    def __init__(self, cfg, errors: dict, ablation_errors, probes, plan_episodes, params, train_data, test_data):
+    def __init__(self, cfg, errors: dict, ablation_errors, probes, plan_episodes, params, train_data, test_data,
+                 flow_strength):
         from flowmo.evaluate import CONTEXTS, read_errors
 
         self.cfg, n_boot, seed = cfg, int(cfg["eval"]["bootstrap"]), cfg["seed"]
@@ -143,12 +201,28 @@ class Evidence:
         self.manifests = {s: json.loads((Path(d) / "manifest.json").read_text())
                           for s, d in (("train", train_data), ("test", test_data))}
         self._read_plan(plan_episodes, n_boot, seed)
+        self._read_strength(flow_strength)
+
+    def _read_strength(self, path):
+        """Each grid episode's flow strength (``results/plan/flow_strength.csv``), in the grid's order per boat."""
+        from flowmo.plan.calibration import STRENGTH_COLUMNS
+
+        got = {(r["boat"], r["task"], r["flow"], int(r["episode"])): float(r["strength"])
+               for r in read_csv(path, STRENGTH_COLUMNS)}
+        self.strength = {}
+        for b in BOATS:
+            missing = [k for k in self.grid[b] if (b, *k) not in got]
+            if missing:
+                raise FigureError(f"{path}: no flow strength for {len(missing)} {b} episodes of the grid, e.g. "
+                                  f"{missing[0]}")
+            self.strength[b] = np.array([got[(b, *k)] for k in self.grid[b]])
 
     def _read_plan(self, path, n_boot, seed):
         from flowmo.plan.cell import CSV_COLUMNS
 
         rows = read_csv(path, CSV_COLUMNS)
-        self.plan, self.draws, self.cells, self.families = {}, {}, {}, {}
+        self.plan, self.draws, self.cells, self.families, self.grid = {}, {}, {}, {}, {}
+        self._flow_tests = {}
         for b in BOATS:
             by_method = {}
             for r in rows:
@@ -169,6 +243,7 @@ class Evidence:
                 self.plan[(m, b)] = {"success": np.array([int(r["success"]) for r in got], dtype=np.float64),
                                      **{q: np.array([float(r[q]) for r in got])
                                         for q in ("final_distance", "energy", "steps")}}
+            self.grid[b] = keys
             self.cells[b] = np.array([f"{t}/{f}" for t, f, _ in keys])
             family = np.array([f for _, f, _ in keys])
             present = [f for f in FLOW_FAMILIES if (family == f).any()]
@@ -183,6 +258,10 @@ class Evidence:
         metric, h = key.split("@")
         col = reported_horizon(int(h), self.horizon) - 1
         return self._mean(self.errors[model][f"{model}/{'position' if metric == 'pos' else 'heading'}"][:, col])
+
+    def pred_over_horizon(self, model: str, metric: str) -> Boot:
+        """A model's error averaged over the whole horizon h = 1..H (``metric``: position or heading)."""
+        return self._mean(self.errors[model][f"{model}/{metric}"].mean(axis=1))
 
     def ctx(self, context: str, h: int) -> Boot:
         return self._mean(self.context[f"{context}/position"][:, reported_horizon(h, self.horizon) - 1])
@@ -215,6 +294,55 @@ class Evidence:
         point = 100 * (1 - (s @ one_hot) / size)
         boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
         return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
+
+    def _family(self, b: str) -> np.ndarray:
+        return np.array([f for _, f, _ in self.grid[b]])
+
+    def flow_variance(self, m: str, b: str) -> Boot:
+        """The between-family variance of success in points^2, binomial noise removed (``family_variance``),
+        with its bootstrap over the boat's episodes (stratified by cell). The replicates are shifted by their
+        bias: resampled within a cell, an episode repeats, so a replicate's noise term averages (n - 1) / n of
+        the estimate's and the replicates centre on the uncorrected variance instead of the estimate."""
+        s = self.plan[(m, b)]["success"]
+        point = 1e4 * family_variance(s, self._family(b), self.cells[b])
+        boot = 1e4 * family_variance(s, self._family(b), self.cells[b], self.draws[b])
+        return Boot(point, boot - (boot.mean() - point))
+
+    def flow_tests(self, m: str) -> dict:
+        """The flow-sensitivity tests of method ``m``: twin against triangle (``boat_dispersion_test``) and each
+        boat's family effect (``family_effect_test``), as many permutations as bootstrap resamples."""
+        if m not in self._flow_tests:
+            if self.grid["twin"] != self.grid["triangle"]:
+                raise FigureError("the twin and the triangle did not meet the same grid of tasks, families and "
+                                  "episodes: their flow sensitivity cannot be compared")
+            n, seed = int(self.cfg["eval"]["bootstrap"]), self.cfg["seed"]
+            family, cells = self._family("twin"), self.cells["twin"]
+            task = np.array([t for t, _, _ in self.grid["twin"]])
+            out = {"boats": boat_dispersion_test(self.plan[(m, "twin")]["success"],
+                                                 self.plan[(m, "triangle")]["success"], family, cells, n,
+                                                 rng_for(seed, "permutation", "claims", "flow_sensitivity", m))}
+            for b in BOATS:
+                out[b] = family_effect_test(self.plan[(m, b)]["success"], family, task, n,
+                                            rng_for(seed, "permutation", "claims", "family_effect", m, b))
+            self._flow_tests[m] = out
+        return self._flow_tests[m]
+
+    def strength_slope(self, m: str, boats=BOATS) -> Boot:
+        """Failure's least-squares slope against flow strength, in points per 0.1 of strength, over the
+        episodes of ``boats`` (each boat's strength relative to its own authority), with the bootstrap over
+        the shared episodes (stratified by cell, each boat's own draws). NaN where the strength does not vary."""
+        x = np.concatenate([self.strength[b] for b in boats])
+        y = np.concatenate([100 * (1 - self.plan[(m, b)]["success"]) for b in boats])
+        w = np.concatenate([self.draws[b] for b in boats], axis=1)
+
+        def slope(weights):
+            n = weights.sum(axis=-1)
+            mx, my = weights @ x / n, weights @ y / n
+            var = weights @ (x * x) / n - mx * mx
+            with np.errstate(invalid="ignore", divide="ignore"):
+                return 0.1 * (weights @ (x * y) / n - mx * my) / np.where(var > 1e-15, var, np.nan)
+
+        return Boot(slope(np.ones_like(x)), slope(w))
 
     def wilson(self, successes, n) -> Est:
         lo, hi = wilson(successes, n)
@@ -260,19 +388,25 @@ class Value:
     paper: float
     kind: str
 
-    def band(self) -> tuple[float, float]:
-        tol, relative, _ = TOLERANCES[self.kind]
-        half = tol * abs(self.paper) if relative else tol
+    def band(self, times: float = 1.0) -> tuple[float, float]:
+        """The tolerance band around the paper's value (``times`` tolerances wide on each side)."""
+        tol, relative, _, _ = TOLERANCES[self.kind]
+        half = times * (tol * abs(self.paper) if relative else tol)
         return self.paper - half, self.paper + half
 
     def within(self) -> bool:
         lo, hi = self.band()
         return bool(np.isfinite(self.ours.value) and lo - 1e-9 <= self.ours.value <= hi + 1e-9)
 
-    def outside(self) -> bool:
-        """Significantly outside the tolerance: the whole interval misses the band."""
-        lo, hi = self.band()
+    def outside(self, times: float = 1.0) -> bool:
+        """Significantly outside the tolerance: the whole interval misses the band (``times`` tolerances)."""
+        lo, hi = self.band(times)
         return bool(np.isfinite(self.ours.lo) and (self.ours.hi < lo - 1e-9 or self.ours.lo > hi + 1e-9))
+
+    def far(self) -> bool:
+        """Far outside: the whole interval misses the band of ``far`` tolerances (any miss, for exact kinds)."""
+        tol, _, times, _ = TOLERANCES[self.kind]
+        return self.outside(times) if tol > 0 else not self.within()
 
 
 @dataclass(frozen=True)
@@ -286,6 +420,9 @@ class Claim:
     effect: Callable | None = None   # Evidence -> Boot or Est, positive where the claim's direction holds
     values: Callable = lambda ev: []  # Evidence -> [Value]
     note: Callable = lambda ev: ""    # Evidence -> str: what else a reader needs (pairwise tests)
+    test: Callable | None = None     # Evidence -> (p in the claim's direction, p against it): decides in place
+    #                                  of the effect's interval (a permutation test)
+    control: Callable | None = None  # Evidence -> (held?, why): a positive control the verdict needs
 
 
 PRED, ABL, PROBES, PLAN = ("results/eval/errors/{model}.npz", "results/eval/errors/ablation.npz",
@@ -313,6 +450,20 @@ def _lowest(key: str, text: str, gain: bool) -> Claim:
                  lambda ev: ev.margin(key, "flowmo", MODELS), values)
 
 
+def _heading_trend() -> Claim:
+    """The heading metric's trend beyond h = 60: FlowMo-WM lowest at h = 20 as at h = 60, and over the horizon."""
+    def effect(ev):
+        over = least(*(ev.pred_over_horizon(m, "heading") for m in MODELS[1:])) - ev.pred_over_horizon("flowmo",
+                                                                                                          "heading")
+        return least(ev.margin("heading@20", "flowmo", MODELS), over)
+
+    return Claim("heading_trend_whole_horizon", "Prediction",
+                 "the heading metric follows the position trend over the horizon: FlowMo-WM's heading error is the "
+                 "lowest at h = 20 and averaged over h = 1..H", PRED,
+                 f"{PAIRED}: the smaller of the closest comparison model's margin at heading@20 and averaged over "
+                 "the horizon", "learned", effect)
+
+
 def _closest(key: str) -> Claim:
     name, paper = P.CLOSEST[key]
     return Claim(f"closest_{key.replace('@', '')}_{name}", "Prediction",
@@ -329,20 +480,34 @@ def _ablation(cid: str, text: str, worse: str, than: str, h: int, value: bool) -
                                     "ablation")]) if value else (lambda ev: []))
 
 
-def _probe(target: str, decodable: bool) -> Claim:
+def _momentum_control(features: str) -> Callable:
+    """The positive control of a "not decodable" probe: the same features decode momentum (``POSITIVE_CONTROL``)."""
+    def control(ev):
+        r = ev.probes[("flowmo", features, "momentum")]
+        held = bool(r.lo > POSITIVE_CONTROL)
+        return held, (f"positive control: momentum R^2 from the same features {r.text()}, "
+                      f"{'above' if held else 'not above'} {POSITIVE_CONTROL}")
+    return control
+
+
+def _probe(target: str, decodable: bool, features: str = "z+c") -> Claim:
     def effect(ev):
-        r = ev.probes[("flowmo", "z+c", target)]
+        r = ev.probes[("flowmo", features, target)]
         return Est(r.value - NEAR_ZERO, r.lo - NEAR_ZERO, r.hi - NEAR_ZERO) if decodable else \
             Est(NEAR_ZERO - r.value, NEAR_ZERO - r.hi, NEAR_ZERO - r.lo)
 
-    name = target.replace("_", " ")
-    return Claim(f"{target}_{'decodable' if decodable else 'near_zero'}", "Probes",
+    name, tag = target.replace("_", " "), "" if features == "z+c" else "_c"
+    where = "[z, c]" if features == "z+c" else "context c alone"
+    stat = f"R^2 {'above' if decodable else 'below'} {NEAR_ZERO} on held-out episodes (bootstrap over them)"
+    if not decodable:
+        stat += f", where the same features' momentum R^2 lies above {POSITIVE_CONTROL} (positive control)"
+    control = None if decodable else _momentum_control(features)
+    return Claim(f"{target}_{'decodable' if decodable else 'near_zero'}{tag}", "Probes",
                  f"{name} is {'linearly decodable' if decodable else 'near zero (linear R^2 below 0.1)'} "
-                 f"from FlowMo-WM's [z, c]", PROBES,
-                 f"R^2 {'above' if decodable else 'below'} {NEAR_ZERO} on held-out episodes (bootstrap over them)",
-                 "learned", effect,
-                 (lambda ev: [Value("R^2", ev.probes[("flowmo", "z+c", target)], P.PROBE_MOMENTUM_R2, "r2")])
-                 if decodable else (lambda ev: []))
+                 f"from FlowMo-WM's {where}", PROBES, stat, "learned", effect,
+                 (lambda ev: [Value("R^2", ev.probes[("flowmo", features, target)], P.PROBE_MOMENTUM_R2, "r2")])
+                 if decodable else (lambda ev: []),
+                 note=(lambda ev: control(ev)[1]) if control else (lambda ev: ""), control=control)
 
 
 def _best_learned() -> Claim:
@@ -364,13 +529,27 @@ def _best_learned() -> Claim:
 
 
 def _flow_sensitive(m: str) -> Claim:
+    def note(ev):
+        t = ev.flow_tests(m)
+        sd = ", ".join(f"{b} {np.sign(v) * np.sqrt(abs(v)):.1f}" for b, v in
+                       (("twin", 1e4 * t["boats"]["a"]), ("triangle", 1e4 * t["boats"]["b"])))
+        return (f"permutation p = {t['boats']['p_greater']:.3g} (twin above triangle), {t['boats']['p_less']:.3g} "
+                f"(below); between-family s.d. of success, noise removed (signed): {sd} points; family effect "
+                f"(families permuted within task): " + ", ".join(f"{b} p = {t[b]['p']:.3g}" for b in BOATS) +
+                "; failure range (max - min), for reference: " +
+                ", ".join(f"{b} {ev.flow_spread(m, b).est().text('{:.1f}')}" for b in BOATS))
+
+    def test(ev):
+        t = ev.flow_tests(m)["boats"]
+        return t["p_greater"], t["p_less"]
+
     return Claim(f"flow_sensitive_{m}", "Planning",
                  f"the twin boat is more flow-sensitive than the triangle under {LABELS[m]} (\"consistently\")",
-                 PLAN, f"{PLAN_BOOT}: twin minus triangle range (max - min) of failure % across flow families",
+                 PLAN, "twin minus triangle between-family variance of success [points^2], binomial noise removed "
+                       "(bootstrap over each boat's episodes, stratified by cell); verdict from a permutation test "
+                       "of the boat labels within each (task, family) cell",
                  "planning" if m in MODELS else "los",
-                 lambda ev: ev.flow_spread(m, "twin") - ev.flow_spread(m, "triangle"),
-                 note=lambda ev: "ranges: " + ", ".join(f"{b} {ev.flow_spread(m, b).est().text('{:.1f}')}"
-                                                         for b in BOATS))
+                 lambda ev: ev.flow_variance(m, "twin") - ev.flow_variance(m, "triangle"), note=note, test=test)
 
 
 def _table1(m: str, b: str, q: str) -> Claim:
@@ -413,6 +592,37 @@ def _bold(block: tuple, b: str, q: str, better: str) -> Claim | None:
                  else (lambda ev: ""))
 
 
+def _strength_claims() -> list[Claim]:
+    """The Discussion's "when the ambient flow magnitude exceeds the vehicle's effective control authority,
+    planning can fail even with accurate prediction": failure rises with flow strength relative to the boat's
+    authority under every method, and more steeply for the underactuated twin."""
+    source = "results/plan/flow_strength.csv, results/plan/episodes.csv"
+
+    def slopes(ev):
+        return "; ".join(f"{LABELS[m]}: twin {ev.strength_slope(m, ('twin',)).est().text('{:.1f}')}, triangle "
+                         f"{ev.strength_slope(m, ('triangle',)).est().text('{:.1f}')}" for m in METHODS)
+
+    return [
+        Claim("strength_raises_failure", "Discussion",
+              "failure rises with the flow's strength relative to the boat's authority, under every method", source,
+              f"{PLAN_BOOT}: the smallest over the eight methods of failure's least-squares slope against "
+              "strength (peak flow / top speed), both boats' episodes, in points per 0.1", "planning",
+              lambda ev: least(*(ev.strength_slope(m) for m in METHODS)),
+              note=lambda ev: "slope per boat [points per 0.1]: " + slopes(ev)),
+        Claim("strength_hurts_twin_most", "Discussion",
+              "failure rises with flow strength more steeply for the twin than for the triangle", source,
+              f"{PLAN_BOOT}: twin minus triangle slope of failure against strength, averaged over the eight "
+              "methods, in points per 0.1", "planning",
+              lambda ev: _mean_of([ev.strength_slope(m, ("twin",)) - ev.strength_slope(m, ("triangle",))
+                                   for m in METHODS])),
+    ]
+
+
+def _mean_of(stats: list[Boot]) -> Boot:
+    """The mean of several statistics, replicate by replicate (NaN replicates drop out of the interval)."""
+    return Boot(np.mean([s.point for s in stats]), np.mean([s.boot for s in stats], axis=0))
+
+
 def _triangle_easier(ev) -> Boot:
     return least(*(ev.quantity(m, "triangle", "success_pct") - ev.quantity(m, "twin", "success_pct")
                    for m in MODELS))
@@ -425,6 +635,7 @@ def claims() -> list[Claim]:
         _lowest("pos@60", "FlowMo-WM has the lowest pos@60 of the four models, about 19 % below the closest", True),
         _lowest("heading@60", "the secondary heading metric follows the same trend: FlowMo-WM's heading@60 is "
                               "the lowest", False),
+        _heading_trend(),
         _closest("pos@20"), _closest("pos@60"),
         _ablation("zero_raises_pos20", "zeroing the context raises pos@20", "zero", "inferred", 20, True),
         _ablation("zero_raises_pos60", "zeroing the context raises pos@60", "zero", "inferred", 60, True),
@@ -435,12 +646,14 @@ def claims() -> list[Claim]:
         _ablation("shuffled_worst_pos60", "shuffled context raises pos@60 further than zero context", "shuffled",
                   "zero", 60, True),
         _probe("momentum", True), _probe("local_flow", False), _probe("drift", False),
+        _probe("local_flow", False, "c"), _probe("drift", False, "c"),
         _best_learned(),
         Claim("learned_better_on_triangle", "Planning",
               "every learned planner succeeds more often on the triangle than on the twin", PLAN,
               f"{PLAN_BOOT}: the smallest triangle-minus-twin success difference over the four, in points",
               "planning", _triangle_easier),
         *(_flow_sensitive(m) for m in METHODS),
+        *_strength_claims(),
         Claim("params_matched", "Protocol", "the four models' parameter counts are the paper's (closely matched)",
               "results/tables/params.csv", "counted from the built models", "params",
               values=lambda ev: [Value(f"{LABELS[m]} parameters", Est(*(ev.params[m][0],) * 3), ev.params[m][1],
@@ -479,13 +692,34 @@ def profile_name(cfg: dict) -> str:
     return "custom"
 
 
-def verdict(effect: Est | None, values: list[Value], is_comparable: bool) -> str:
-    if effect is not None:
-        if effect.hi < 0:
+def magnitude(values: list[Value], is_comparable: bool) -> str:
+    """How a claim's values sit against the paper's: within, outside, far outside, or not comparable."""
+    if not values:
+        return ""
+    if not is_comparable:
+        return "not comparable"
+    if all(v.within() for v in values):
+        return "within"
+    return "far outside" if any(v.far() for v in values) else "outside"
+
+
+def verdict(effect: Est | None, values: list[Value], is_comparable: bool, test=None, control=(True, "")) -> str:
+    """A claim's verdict from its effect's interval (or its permutation ``test``'s one-sided p values), its
+    values and whether the run's protocol for it is the paper's; ``control``: its positive control's outcome."""
+    if effect is not None or test is not None:
+        if test is not None:
+            p_for, p_against = test
+            against, significant = p_against < ALPHA, p_for < ALPHA
+        else:
+            against, significant = effect.hi < 0, effect.lo > 0
+        if against:
             return "contradicted"
-        if not effect.lo > 0:
+        if not significant or not control[0]:
             return "inconclusive"
-        return "reproduced" if is_comparable and all(v.within() for v in values) else "direction"
+        size = magnitude(values, is_comparable)
+        if size in ("", "within"):
+            return "reproduced" if is_comparable else "direction"
+        return MAGNITUDE_FAR if size == "far outside" else "direction"
     if not is_comparable:
         return "not comparable"
     if all(v.within() for v in values):
@@ -501,8 +735,10 @@ def judge(ev: Evidence, paper_cfg: dict) -> list[dict]:
         eff = eff.est() if isinstance(eff, Boot) else eff
         values = c.values(ev)
         ok = comparable(ev.cfg, paper_cfg, c.protocol)
-        out.append({"claim": c, "effect": eff, "values": values, "comparable": ok,
-                    "verdict": verdict(eff, values, ok), "note": c.note(ev)})
+        test = c.test(ev) if c.test is not None else None
+        control = c.control(ev) if c.control is not None else (True, "")
+        out.append({"claim": c, "effect": eff, "values": values, "comparable": ok, "magnitude": magnitude(values, ok),
+                    "verdict": verdict(eff, values, ok, test, control), "note": c.note(ev)})
     return out
 
 
@@ -539,17 +775,17 @@ def summary_lines(judged: list[dict], profile: str) -> list[str]:
                   for j in judged], profile)
 
 
-COLUMNS = ("id", "group", "verdict", "claim", "effect", "effect_lo", "effect_hi", "comparable", "values", "note",
-           "statistic", "source")
+COLUMNS = ("id", "group", "verdict", "claim", "effect", "effect_lo", "effect_hi", "comparable", "magnitude", "values",
+           "note", "statistic", "source")
 
 
 def write_claims(csv, md, cfg, prediction_flowmo, prediction_lewm, prediction_rssm, prediction_tdmpc2,
-                 ablation_errors, probes, plan_episodes, params, train_data, test_data) -> str:
+                 ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength) -> str:
     """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
     summary lines."""
     errors = {"flowmo": prediction_flowmo, "lewm": prediction_lewm, "rssm": prediction_rssm,
               "tdmpc2": prediction_tdmpc2}
-    ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data)
+    ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength)
     judged = judge(ev, load([REPO_ROOT / f for f in PROFILES["paper"]]))
     profile = profile_name(cfg)
     rows = []
@@ -557,17 +793,20 @@ def write_claims(csv, md, cfg, prediction_flowmo, prediction_lewm, prediction_rs
         c, e = j["claim"], j["effect"]
         rows.append([c.id, c.group, j["verdict"], c.text, *(("", "", "") if e is None else
                                                            (f"{e.value:.6g}", f"{e.lo:.6g}", f"{e.hi:.6g}")),
-                     "yes" if j["comparable"] else "no", "; ".join(value_text(v, j["comparable"]) for v in j["values"]),
-                     j["note"], c.statistic, c.source])
+                     "yes" if j["comparable"] else "no", j["magnitude"],
+                     "; ".join(value_text(v, j["comparable"]) for v in j["values"]), j["note"], c.statistic, c.source])
     write_csv(csv, COLUMNS, rows)
     lines = summary_lines(judged, profile)
     out = [f"# {lines[0]}", "", f"**{lines[1]}**", "",
            "Verdicts (`flowmo.figures.claims`, paper/PROTOCOL.md): *reproduced*: the claim's direction is "
            "significant at 95 % and its values are within tolerance of the paper's; *direction*: significant, "
-           "values outside tolerance or not comparable at this profile; *inconclusive*: the interval spans no "
-           "effect; *contradicted*: significant the other way; *not comparable*: a value whose protocol is not "
-           "the paper's at this profile. Effect: positive where the paper's direction holds, with its 95 % "
-           "interval.", ""]
+           "values outside tolerance or not comparable at this profile; *direction, magnitude not reproduced*: "
+           "significant at a comparable profile, a value far outside its tolerance (its whole interval beyond "
+           "the tolerance table's `far` band); *inconclusive*: the interval spans no effect, or a positive "
+           "control failed; *contradicted*: significant the other way; *not comparable*: a value whose protocol "
+           "is not the paper's at this profile. Effect: positive where the paper's direction holds, with its "
+           "95 % interval. Magnitude: the values against the paper's (within, outside, far outside, not "
+           "comparable).", "", choices_sentence(), ""]
     for section, keep in (("Claims", lambda j: j["claim"].group != "Table 1"),
                           ("Table 1, entry by entry, and its bold marks", lambda j: j["claim"].group == "Table 1")):
         out += [f"## {section}", ""]
@@ -575,15 +814,42 @@ def write_claims(csv, md, cfg, prediction_flowmo, prediction_lewm, prediction_rs
             group = [j for j in judged if keep(j) and j["verdict"] == v]
             if not group:
                 continue
-            out += [f"### {v} ({len(group)})", "", "| claim | effect [95 % CI] | values | statistic | source |",
-                    "|---|---|---|---|---|"]
+            out += [f"### {v} ({len(group)})", "",
+                    "| claim | effect [95 % CI] | magnitude | values | statistic | source |",
+                    "|---|---|---|---|---|---|"]
             for j in group:
                 c = j["claim"]
                 eff = "" if j["effect"] is None else j["effect"].text("{:.3g}")
                 vals = "<br>".join(value_text(x, j["comparable"]) for x in j["values"])
                 if j["note"]:
                     vals = f"{vals}<br>{j['note']}" if vals else j["note"]
-                out.append(f"| {c.text} | {eff} | {vals} | {c.statistic} | `{c.source}` |")
+                out.append(f"| {c.text} | {eff} | {j['magnitude']} | {vals} | {c.statistic} | `{c.source}` |")
             out.append("")
+    out += figure_cells(ev)
     atomic_write_text(md, "\n".join(out))
     return "\n".join(lines)
+
+
+def figure_cells(ev: Evidence) -> list[str]:
+    """The figures' cells with their 95 % Wilson intervals, as the claims report's last section: per-task
+    success of the learned planners (Figure 3B/C) and failure per (method, boat, flow family) (the heatmap).
+    The paper prints neither as numbers, so they are reported, not judged."""
+    out = ["## The figures' cells (reported, not judged: the paper prints no numbers for them)", ""]
+
+    def cell(ok) -> str:
+        k, n = int(ok.sum()), len(ok)
+        return ev.wilson(k, n).text("{:.1f}") + f" (n = {n})"
+
+    for title, methods, by, rate in (
+            ("Per-task success % of the learned planners (Figure 3B/C)", MODELS, 0, lambda s: s),
+            ("Failure % per flow family (the heatmap, Figure 4)", METHODS, 1, lambda s: 1 - s)):
+        for b in BOATS:
+            levels = list(dict.fromkeys(k[by] for k in ev.grid[b]))
+            out += [f"### {title}: {b}", "", "| method | " + " | ".join(levels) + " |",
+                    "|---|" + "---|" * len(levels)]
+            group = np.array([k[by] for k in ev.grid[b]])
+            for m in methods:
+                s = rate(ev.plan[(m, b)]["success"])
+                out.append(f"| {LABELS[m]} | " + " | ".join(cell(s[group == v]) for v in levels) + " |")
+            out.append("")
+    return out

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from flowmo import paper_values as P
 from flowmo.figures.ablation_table import values as ablation_values
-from flowmo.figures.claims import data_counts, profile_name, tally
+from flowmo.figures.claims import MAGNITUDE_FAR, data_counts, profile_name, tally
 from flowmo.figures.common import BOATS, LABELS, LOS_METHODS, MODELS, FigureError, read_csv
 from flowmo.io import atomic_write_text
 
@@ -196,11 +196,15 @@ def protocol_macros(pv: dict, profile: str, device: str) -> dict:
     return out
 
 
+#: The verdicts under which a claim's direction holds (its magnitude need not: the text's numbers are the run's).
+HOLDS = ("reproduced", "direction", MAGNITUDE_FAR)
+
+
 def _holds(verdicts: dict, *ids) -> str:
-    """'yes' where every claim holds (reproduced or direction), 'no' where every one is contradicted, else
+    """'yes' where every claim's direction holds (``HOLDS``), 'no' where every one is contradicted, else
     'unclear'."""
     got = [verdicts[i] for i in ids]
-    if all(v in ("reproduced", "direction") for v in got):
+    if all(v in HOLDS for v in got):
         return "yes"
     if all(v == "contradicted" for v in got):
         return "no"
@@ -276,7 +280,7 @@ def prose_macros(verdicts: dict, v: dict) -> dict:
             _holds(verdicts, *(f"flow_sensitive_{m}" for m in (*MODELS, *LOS_METHODS))),
             "is consistently more sensitive", "is not more sensitive",
             "is on average, though not for every method, more sensitive"
-            if sum(verdicts[f"flow_sensitive_{m}"] in ("reproduced", "direction") for m in (*MODELS, *LOS_METHODS))
+            if sum(verdicts[f"flow_sensitive_{m}"] in HOLDS for m in (*MODELS, *LOS_METHODS))
             > sum(verdicts[f"flow_sensitive_{m}"] == "contradicted" for m in (*MODELS, *LOS_METHODS))
             else "is not consistently more sensitive"),
     }

@@ -1,5 +1,6 @@
 """The LOS half of Table 1 against the paper's: success with Wilson intervals, distance, energy, steps,
-per task, per flow family and against flow strength (``paper/PROTOCOL.md`` section 15).
+per task, per flow family and against flow strength (``paper/PROTOCOL.md`` section 15); and every method's
+failure against flow strength (``write_failure_by_strength``).
 
 An episode's flow strength is the flow's peak speed over the workspace divided by the boat's still-water
 top speed.  ``calibration_rows`` reduces one controller's episodes on one boat to rows of
@@ -107,3 +108,52 @@ def write_los_calibration(*cells, cfg, summary, calibration) -> str:
             raise PlanError(f"{summary}: {r[1]} on the {r[0]} has {grid.get((r[1], r[0]))} successes there but "
                             f"{r[5]} in its cells: the summary is not of these cells")
     return write_csv(calibration, CALIBRATION_COLUMNS, out)
+
+
+#: Every grid episode's flow strength (the same for every method: the episodes are shared).
+STRENGTH_COLUMNS = ("boat", "task", "flow", "episode", "strength")
+#: Failure against flow strength, per (method, boat, strength bin), with 95 % Wilson intervals.
+FAILURE_BY_STRENGTH_COLUMNS = ("method", "boat", "bin", "episodes", "failures", "failure_pct", "lo_pct", "hi_pct",
+                               "mean_strength")
+
+
+def write_failure_by_strength(cfg, episodes, strengths, table) -> str:
+    """Every method's failure against flow strength relative to the boat's authority (the Discussion's "when the
+    ambient flow magnitude exceeds the vehicle's effective control authority"): from the grid's episodes
+    (``episodes``, ``results/plan/episodes.csv``), each episode's strength (``strengths``: the cells' own
+    episodes drawn again, no simulation) and the failure % with Wilson intervals of every (method, boat,
+    ``STRENGTH_BINS`` bin) (``table``)."""
+    rows = read_cells([episodes])
+    out_strength, out_table = [], []
+    for boat in BOATS:
+        mine = [r for r in rows if r["boat"] == boat]
+        if not mine:
+            continue
+        keys = sorted({(r["task"], r["flow"], int(r["episode"])) for r in mine},
+                      key=lambda k: (TASKS.index(k[0]), FLOW_FAMILIES.index(k[1]), k[2]))
+        strength = {}
+        for task, flow in dict.fromkeys((t, f) for t, f, _ in keys):
+            n = 1 + max(i for t, f, i in keys if (t, f) == (task, flow))
+            _, params, flows = cell_episodes(cfg, boat, task, flow, n)
+            s = flow_strength(boat, params, flows)
+            strength.update({(task, flow, i): float(s[i]) for i in range(n)})
+        out_strength += [[boat, t, f, i, f"{strength[(t, f, i)]:.6f}"] for t, f, i in keys]
+        for method in dict.fromkeys(r["method"] for r in mine):
+            got = {(r["task"], r["flow"], int(r["episode"])): int(r["success"]) for r in mine if r["method"] == method}
+            if set(got) != set(keys):
+                raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
+            s = np.array([strength[k] for k in keys])
+            failed = np.array([1 - got[k] for k in keys], dtype=bool)
+            bins = np.digitize(s, STRENGTH_BINS[1:-1])
+            for b in range(len(STRENGTH_BINS) - 1):
+                sel = bins == b
+                if not sel.any():
+                    continue
+                k, n = int(failed[sel].sum()), int(sel.sum())
+                lo, hi = wilson(k, n)
+                out_table.append([method, boat, strength_bin_label(b), n, k, f"{100 * k / n:.2f}", f"{100 * lo:.2f}",
+                                  f"{100 * hi:.2f}", f"{s[sel].mean():.4f}"])
+    if not out_strength:
+        raise PlanError(f"{episodes}: no planning episodes")
+    write_csv(strengths, STRENGTH_COLUMNS, out_strength)
+    return write_csv(table, FAILURE_BY_STRENGTH_COLUMNS, out_table)
