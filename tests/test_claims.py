@@ -153,8 +153,8 @@ def test_no_claim_is_checked_twice():
 
 
 #: One representative claim in each of the five verdicts of a directional claim (planted: within tolerance;
-#: significant with the gain outside its tolerance; the issue's own example of a magnitude far off, a 32 % gain
-#: measured as 3 %; an interval spanning zero; a reversal).
+#: significant with the gain outside its tolerance; a magnitude far off, the pos@60 gain of 19 % measured as
+#: 3 %; an interval spanning zero; a reversal).
 FIVE_WAYS = {
     "reproduced": ("lowest_pos20", {}),
     # 0.125 m: within tolerance of 0.151, but 44 % below TD-MPC2's 0.223 against the paper's 32 % (band 24-40 %,
