@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The device check of the paper profile (issue 16): one script, at most 8 minutes on one H100, one JSON
+# The device check of the paper profile (PROTOCOL section 19): one script, at most 8 minutes on one H100, one JSON
 # summary (default: $OUT/device_check.json, else results/device_check.json). See device_check.py for its
 # steps. It needs only Python 3.11+ with PyTorch, numpy, PyYAML, scikit-learn and tqdm, as a GPU machine's
 # stock image has them (no network, no snakemake, no install: the package is read from src/).

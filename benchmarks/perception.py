@@ -1,6 +1,6 @@
 """How fast perception can be learned here: the shared encoder and pose head alone, on single frames (by hand).
 
-The reference for the world models' learning curves (issue 15): the shared CoordConv encoder
+The reference for the world models' learning curves (PROTOCOL section 18): the shared CoordConv encoder
 (``flowmo.models.layers.Encoder``) and pose head regress the current pose (x/10, y/10, cos psi, sin psi)
 of single frames, drawn at uniform random poses in the workspace, either boat. Prints the held-out position
 error [m] and heading error [rad] (means over 1,024 fixed frames) every ``--every`` steps, and the time.
