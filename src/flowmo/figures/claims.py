@@ -222,6 +222,7 @@ class Evidence:
 
         rows = read_csv(path, CSV_COLUMNS)
         self.plan, self.draws, self.cells, self.families, self.grid = {}, {}, {}, {}, {}
+        self.family_of, self.task_of = {}, {}
         self._flow_tests = {}
         for b in BOATS:
             by_method = {}
@@ -245,7 +246,8 @@ class Evidence:
                                         for q in ("final_distance", "energy", "steps")}}
             self.grid[b] = keys
             self.cells[b] = np.array([f"{t}/{f}" for t, f, _ in keys])
-            family = np.array([f for _, f, _ in keys])
+            family = self.family_of[b] = np.array([f for _, f, _ in keys])
+            self.task_of[b] = np.array([t for t, _, _ in keys])
             present = [f for f in FLOW_FAMILIES if (family == f).any()]
             self.families[b] = (family[:, None] == np.array(present)[None, :]).astype(np.float64)
             self.draws[b] = stratified_draws(self.cells[b], n_boot, seed, ("claims", "plan", b))
@@ -295,17 +297,14 @@ class Evidence:
         boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
         return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
 
-    def _family(self, b: str) -> np.ndarray:
-        return np.array([f for _, f, _ in self.grid[b]])
-
     def flow_variance(self, m: str, b: str) -> Boot:
         """The between-family variance of success in points^2, binomial noise removed (``family_variance``),
         with its bootstrap over the boat's episodes (stratified by cell). The replicates are shifted by their
         bias: resampled within a cell, an episode repeats, so a replicate's noise term averages (n - 1) / n of
         the estimate's and the replicates centre on the uncorrected variance instead of the estimate."""
         s = self.plan[(m, b)]["success"]
-        point = 1e4 * family_variance(s, self._family(b), self.cells[b])
-        boot = 1e4 * family_variance(s, self._family(b), self.cells[b], self.draws[b])
+        point = 1e4 * family_variance(s, self.family_of[b], self.cells[b])
+        boot = 1e4 * family_variance(s, self.family_of[b], self.cells[b], self.draws[b])
         return Boot(point, boot - (boot.mean() - point))
 
     def flow_tests(self, m: str) -> dict:
@@ -316,8 +315,7 @@ class Evidence:
                 raise FigureError("the twin and the triangle did not meet the same grid of tasks, families and "
                                   "episodes: their flow sensitivity cannot be compared")
             n, seed = int(self.cfg["eval"]["bootstrap"]), self.cfg["seed"]
-            family, cells = self._family("twin"), self.cells["twin"]
-            task = np.array([t for t, _, _ in self.grid["twin"]])
+            family, cells, task = self.family_of["twin"], self.cells["twin"], self.task_of["twin"]
             out = {"boats": boat_dispersion_test(self.plan[(m, "twin")]["success"],
                                                  self.plan[(m, "triangle")]["success"], family, cells, n,
                                                  rng_for(seed, "permutation", "claims", "flow_sensitivity", m))}

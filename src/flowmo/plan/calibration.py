@@ -36,6 +36,17 @@ def flow_strength(boat, params, flows) -> np.ndarray:
     return np.array([f.peak_speed() for f in flows]) / top_speed(boat, params)
 
 
+def cell_strengths(cfg, boat, task, flow, n: int | None = None) -> np.ndarray:
+    """The flow strengths of a grid cell's episodes, drawn again as the cell drew them (cheap: no simulation)."""
+    _, params, flows = cell_episodes(cfg, boat, task, flow, n)
+    return flow_strength(boat, params, flows)
+
+
+def strength_bin(strength) -> np.ndarray:
+    """Each strength's ``STRENGTH_BINS`` bin index."""
+    return np.digitize(strength, STRENGTH_BINS[1:-1])
+
+
 def strength_bin_label(b: int) -> str:
     lo, hi = STRENGTH_BINS[b], STRENGTH_BINS[b + 1]
     return f"{lo:.1f}+" if np.isinf(hi) else f"{lo:.1f}-{hi:.1f}"
@@ -58,7 +69,7 @@ def calibration_rows(boat, method, success, final_distance, energy, steps, task_
     rows = [row("all", "all", everything, (*means, *map(str, paper)))]
     rows += [row("task", t, task_of == t) for t in TASKS if (task_of == t).any()]
     rows += [row("flow", f, flow_of == f) for f in FLOW_FAMILIES if (flow_of == f).any()]
-    bins = np.digitize(strength, STRENGTH_BINS[1:-1])
+    bins = strength_bin(strength)
     rows += [row("strength", strength_bin_label(b), bins == b) for b in range(len(STRENGTH_BINS) - 1)
              if (bins == b).any()]
     return rows
@@ -82,12 +93,12 @@ def write_los_calibration(*cells, cfg, summary, calibration) -> str:
         if not cells_here:
             continue
         strength, task_of, flow_of, keys = [], [], [], []
-        for task, flow in cells_here:  # the cells' own episodes, drawn again (cheap: no simulation)
-            _, params, flows = cell_episodes(cfg, boat, task, flow)
-            strength.append(flow_strength(boat, params, flows))
-            task_of += [task] * len(flows)
-            flow_of += [flow] * len(flows)
-            keys += [(task, flow, i) for i in range(len(flows))]
+        for task, flow in cells_here:
+            s = cell_strengths(cfg, boat, task, flow)
+            strength.append(s)
+            task_of += [task] * len(s)
+            flow_of += [flow] * len(s)
+            keys += [(task, flow, i) for i in range(len(s))]
         strength, task_of, flow_of = np.concatenate(strength), np.array(task_of), np.array(flow_of)
         for method in LOS_METHODS:
             got = [episodes.get((method, boat, *k)) for k in keys]
@@ -133,10 +144,8 @@ def write_failure_by_strength(cfg, episodes, strengths, table) -> str:
                       key=lambda k: (TASKS.index(k[0]), FLOW_FAMILIES.index(k[1]), k[2]))
         strength = {}
         for task, flow in dict.fromkeys((t, f) for t, f, _ in keys):
-            n = 1 + max(i for t, f, i in keys if (t, f) == (task, flow))
-            _, params, flows = cell_episodes(cfg, boat, task, flow, n)
-            s = flow_strength(boat, params, flows)
-            strength.update({(task, flow, i): float(s[i]) for i in range(n)})
+            s = cell_strengths(cfg, boat, task, flow, 1 + max(i for t, f, i in keys if (t, f) == (task, flow)))
+            strength.update({(task, flow, i): float(v) for i, v in enumerate(s)})
         out_strength += [[boat, t, f, i, f"{strength[(t, f, i)]:.6f}"] for t, f, i in keys]
         for method in dict.fromkeys(r["method"] for r in mine):
             got = {(r["task"], r["flow"], int(r["episode"])): int(r["success"]) for r in mine if r["method"] == method}
@@ -144,7 +153,7 @@ def write_failure_by_strength(cfg, episodes, strengths, table) -> str:
                 raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
             s = np.array([strength[k] for k in keys])
             failed = np.array([1 - got[k] for k in keys], dtype=bool)
-            bins = np.digitize(s, STRENGTH_BINS[1:-1])
+            bins = strength_bin(s)
             for b in range(len(STRENGTH_BINS) - 1):
                 sel = bins == b
                 if not sel.any():
