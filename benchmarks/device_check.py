@@ -14,7 +14,11 @@ go on; the exit status is 1 if any failed):
 5. evaluation windows/s of each model;
 6. planning decisions/s of each model for a cell's 50 episodes at 512 x 45 x 4;
 7. the projected wall time of every stage of the paper profile on this device, from 2, 5, 6 and the measured
-   data generation (the LOS cells and the simulator run on the CPU: their time is measured here too).
+   data generation (the LOS cells and the simulator run on the CPU: their time is measured here too);
+8. how many of the paper-size trainings fit on this device side by side, from 2's peak memory;
+9. the projected end-to-end wall time of ``--profile profiles/gpu`` on this machine, with 1 GPU and with
+   every GPU it has: the GPU jobs (trainings, evaluations, learned cells, each with its measured start-up)
+   scheduled longest first over the GPUs, beside the LOS cells on the other cores.
 
 ``--tiny`` shrinks every size (``stage_units.TINY``) so that the whole check runs in about a minute on 2 CPU
 cores; ``--cpu`` runs it on the CPU. The suite runs ``--cpu --tiny``.
@@ -191,6 +195,75 @@ def projection(summary: dict, cfg) -> dict:
             "note": "one process at a time; planning cells of different methods can run side by side on one GPU"}
 
 
+def startup(device) -> dict:
+    """A GPU job's start-up, as each of the workflow's torch jobs pays it: a fresh Python importing torch and
+    making its first tensor on the device (the CUDA context), timed from outside."""
+    code = f"import torch; torch.zeros(1, device={device.type!r}).sum().item()"
+    walls = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+        walls.append(time.perf_counter() - t0)
+    return {"wall_s": round(min(walls), 3), "what": "python -c 'import torch; torch.zeros(1, device=...)'"}
+
+
+def side_by_side(summary: dict, device) -> dict:
+    """How many paper-size trainings fit on this device at once: each model's fp32 step peak (at the
+    micro-batch ``auto`` chose with the device to itself) against the device's memory. Trainings started
+    together would each size ``auto`` from a free memory the others are still filling; profiles/gpu runs them
+    one at a time per GPU instead."""
+    if device.type != "cuda":
+        return {"note": "no CUDA peak memory on the CPU: measured on a GPU only"}
+    total = torch.cuda.get_device_properties(device).total_memory / 2 ** 30
+    peaks = {name: summary["throughput"][f"{name}/fp32"]["cuda_peak_gb"] for name in MODEL_NAMES}
+    fits, used = 0, 0.0
+    for peak in sorted(peaks.values()):
+        if used + peak > total:
+            break
+        fits, used = fits + 1, used + peak
+    return {"device_gb": round(total, 1), "training_peak_gb": peaks,
+            "copies_of_each_that_fit": {name: int(total // peak) for name, peak in peaks.items() if peak},
+            "of_the_four_at_once": fits, "all_four_need_gb": round(sum(peaks.values()), 1)}
+
+
+def longest_first(durations: list, machines: int) -> float:
+    """The makespan of jobs of these durations on ``machines`` identical ones, each job to the machine that
+    frees first, longest first (as a scheduler with no better knowledge does at best)."""
+    free = [0.0] * max(1, machines)
+    for d in sorted(durations, reverse=True):
+        i = free.index(min(free))
+        free[i] += d
+    return max(free)
+
+
+def gpu_profile_projection(summary: dict, cfg, gpus: int) -> dict:
+    """``--profile profiles/gpu`` end to end on this machine, projected in hours: the data first, then the GPU
+    jobs (the four trainings; each model's evaluation, ablation and probe encoding; its 80 learned cells,
+    each paying the start-up) longest first over the GPUs, beside the 320 LOS cells on the other cores; the
+    tables, figures and paper after (a minute in the default run, left out)."""
+    steps, up = int(cfg["train"]["steps"]), summary.get("startup", {}).get("wall_s", 0.0)
+    jobs = []
+    for name in MODEL_NAMES:
+        jobs.append(summary["throughput"][f"{name}/fp32"]["step_s"] * steps + up)
+        ev = summary["evaluation"][name]
+        jobs.append(ev["chunk_s"] * ev["chunks_in_the_stage"] + up)
+        plan = summary["planning"][name]
+        cells = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
+        jobs += [plan["decision_s"] * plan["decisions_in_the_stage"] / cells + up] * cells
+    cores = os.cpu_count() or 1
+    los = summary["los"]["wall_s"] * summary["los"]["units"] / max(1, cores - 4)  # 4 threads: the GPU job's
+    data = summary["data"]["wall_s"] + summary["data"]["test_s"]
+    out = {}
+    for n in sorted({1, max(1, gpus)}):
+        gpu = longest_first(jobs, n)
+        out[f"{n} GPU{'s' if n > 1 else ''}"] = {"hours": round((data + max(gpu, los)) / 3600, 2),
+                                                "gpu_jobs_hours": round(gpu / 3600, 2)}
+    return {**out, "gpu_jobs": len(jobs), "startup_s_each": up, "cores": cores,
+            "los_cells_hours": round(los / 3600, 3), "data_hours": round(data / 3600, 4),
+            "note": "projected from the measured units; the learned cells' decisions at their step limits "
+                    "(episodes that succeed end earlier)"}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cpu", action="store_true", help="run on the CPU even where CUDA is available")
@@ -228,6 +301,10 @@ def main():
         step(summary, "planning", lambda: planning(cfg, device))
         step(summary, "los", lambda: su.unit_los_cell(cfg))
         step(summary, "projection", lambda: projection(summary, cfg))
+        step(summary, "startup", lambda: startup(device))
+        step(summary, "side_by_side", lambda: side_by_side(summary, device))
+        gpus = torch.cuda.device_count() if device.type == "cuda" else 1
+        step(summary, "gpu_profile", lambda: gpu_profile_projection(summary, cfg, gpus))
     summary["total_s"] = round(time.perf_counter() - t0, 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = out.with_suffix(".json.tmp")

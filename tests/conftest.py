@@ -1,4 +1,5 @@
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -6,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from flowmo.config import REPO_ROOT, default_config
 
@@ -14,6 +16,16 @@ TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
 #: workflow's machinery rather than what the models learn. As `--configfile` arguments.
 QUICK_OVERLAY = Path(__file__).parent / "quick.yaml"
 QUICK_PROFILE = (str(TEST_PROFILE), str(QUICK_OVERLAY))
+#: Each profile a test reads, as the files merged over config/config.yaml.
+PROFILES = {"default": (), "test": (TEST_PROFILE,), "quick": (TEST_PROFILE, QUICK_OVERLAY),
+            "paper": (REPO_ROOT / "config" / "paper.yaml",)}
+
+
+def profile(name: str = "test") -> dict:
+    """A profile's whole config (``PROFILES``), merged over config/config.yaml and validated: a fresh copy."""
+    from flowmo.config import DEFAULT_CONFIG_PATH, load
+
+    return load([DEFAULT_CONFIG_PATH, *PROFILES[name]])
 
 
 #: A workdir whose run came from a copy of the checkout names that copy in this file.
@@ -68,6 +80,17 @@ def checkout_copy(dst: Path) -> Path:
 UNIT_ONLY = "FLOWMO_TESTS_UNIT_ONLY"
 
 
+#: The fixtures that run the workflow: a test that uses one, directly or through another fixture, is marked
+#: ``pipeline`` (``pytest -m "not pipeline"`` runs the unit tests alone).
+WORKFLOW_FIXTURES = {"workdir", "quick_workdir"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if WORKFLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.pipeline)
+
+
 def _skip_in_unit_only_runs():
     if os.environ.get(UNIT_ONLY):
         pytest.skip(f"{UNIT_ONLY} is set: this run repeats the numeric unit tests on another kernel path")
@@ -86,13 +109,31 @@ def workdir(tmp_path_factory):
     return wd
 
 
+#: The workstation profile (one GPU job at a time).
+GPU_PROFILE = REPO_ROOT / "profiles" / "gpu"
+
+
+def rule_threads(rule: str) -> int:
+    """The ``threads:`` of ``rule`` in the workflow's rule files."""
+    for smk in (REPO_ROOT / "workflow" / "rules").glob("*.smk"):
+        m = re.search(rf"^rule {rule}:\n(?:(?!^rule ).*\n)*?    threads: (\d+)$", smk.read_text(), re.M)
+        if m:
+            return int(m.group(1))
+    raise AssertionError(f"rule {rule} has no threads: in workflow/rules")
+
+
 @pytest.fixture(scope="session")
 def quick_workdir(tmp_path_factory):
     """One uninterrupted `snakemake all` of the quick profile (QUICK_PROFILE) from the checkout: the reference
-    that the killed-and-resumed run and the SLURM run must equal byte for byte."""
+    that the killed-and-resumed run and the SLURM run must equal byte for byte. It runs through the workstation
+    profile (profiles/gpu) with its one GPU, a resource only (nothing here has a GPU), and every rule at its own
+    thread count: its outputs must be a plain run's (the killed runs are plain), and Snakemake's records of it
+    show how the GPU jobs were scheduled (tests/test_gpu_profile.py)."""
     _skip_in_unit_only_runs()
     wd = tmp_path_factory.mktemp("quick")
-    snakemake(wd, "all", "--configfile", *QUICK_PROFILE)
+    rules = yaml.safe_load((GPU_PROFILE / "config.yaml").read_text())["set-threads"]
+    snakemake(wd, "all", "--configfile", *QUICK_PROFILE, "--profile", str(GPU_PROFILE),
+              "--set-threads", *(f"{rule}={rule_threads(rule)}" for rule in rules))
     return wd
 
 

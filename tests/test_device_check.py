@@ -38,6 +38,17 @@ def test_the_device_check_runs_on_cpu_at_tiny_sizes(tmp_path):
     hours = s["projection"]["hours"]
     assert any(k.startswith("training flowmo (fp32") for k in hours) and all(v >= 0 for v in hours.values())
     assert s["projection"]["total_fp32_hours"] > 0
+    assert s["startup"]["wall_s"] > 0 and "note" in s["side_by_side"]
+    one = s["gpu_profile"]["1 GPU"]
+    assert s["gpu_profile"]["gpu_jobs"] == 4 * (2 + 80) and one["hours"] >= one["gpu_jobs_hours"] > 0
+
+
+def test_longest_first_scheduling_of_gpu_jobs():
+    sys.path.insert(0, str(REPO_ROOT / "benchmarks"))
+    from device_check import longest_first
+
+    assert longest_first([3, 3, 2, 2, 2], 2) == 7  # longest first: 3+2+2 and 3+2 (the best split is 6)
+    assert longest_first([5, 1, 1], 1) == 7 and longest_first([5, 1, 1], 3) == 5
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="a CUDA device is present")

@@ -7,7 +7,6 @@ accounting), and checks the outputs equal those of a local run of it.
 """
 
 import os
-import re
 import shutil
 import signal
 import subprocess
@@ -16,10 +15,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import QUICK_PROFILE, snakemake_cmd
+from conftest import QUICK_PROFILE, rule_threads, snakemake_cmd
 from test_resilience import outputs
 
 from flowmo.config import REPO_ROOT
+from flowmo.stages import STAGES
 
 SLURM_CONF = """\
 ClusterName=flowmo
@@ -115,23 +115,16 @@ def cluster(tmp_path_factory):
         conf.write_bytes(backup)
 
 
-def local_threads(rule: str) -> int:
-    """The ``threads:`` of ``rule`` in the workflow's rule files."""
-    for smk in (REPO_ROOT / "workflow" / "rules").glob("*.smk"):
-        m = re.search(rf"^rule {rule}:\n(?:(?!^rule ).*\n)*?    threads: (\d+)$", smk.read_text(), re.M)
-        if m:
-            return int(m.group(1))
-    raise AssertionError(f"rule {rule} has no threads: in workflow/rules")
-
-
 def local_profile(d):
-    """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs, no accounting, and each rule at the thread count
-    the local workflow gives it (a training's float sums depend on it, so the outputs can match the local run's)."""
+    """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs (the GPU rules at gpu=0), no accounting, and each
+    rule at the thread count the local workflow gives it (a training's float sums depend on it, so the outputs
+    can match the local run's)."""
     prof = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())
-    prof["set-threads"] = {rule: min(n, local_threads(rule)) for rule, n in prof["set-threads"].items()}
+    prof["set-threads"] = {rule: min(n, rule_threads(rule)) for rule, n in prof["set-threads"].items()}
     for res in prof["set-resources"].values():
-        res.pop("gres", None)
         res["mem_mb"] = min(res["mem_mb"], 4000)
+    for rule in (name for name, stage in STAGES.items() if stage.device):  # the node has no GPU: the rules' own
+        prof["set-resources"].setdefault(rule, {})["gpu"] = 0  # gpu=1 would ask SLURM for one
     # fewer, larger submissions than on a real cluster: each stage's jobs in one (the profile's own groups stay)
     stages = {"train": ["train", "count_params"], "evaluation": ["evaluate", "ablation", "probes", "gather_prediction"]}
     for group, rules in stages.items():

@@ -31,20 +31,20 @@ set-resources:
   generate_dataset:              # the paper's datasets: about 3 s each, 2 GB of states
     runtime: 10
     mem_mb: 8000
+  # The GPU: the workflow's torch-on-device rules (train, evaluate, ablation, probes, plan_cell_learned) declare
+  # `resources: gpu=1` themselves, and the plugin passes it as --gpus=1 (its standard resource; setting `gres`
+  # as well is refused as ambiguous). For a GPU model, add gpu_model: "a100" under a rule here.
   train:                         # 20,000 steps of batch 256 at 160 px: one GPU for each model's job
     runtime: 720                 # minutes (12 h); a job that runs out resumes from its checkpoint when rerun
     mem_mb: 32000
-    gres: "gpu:1"                # one GPU (the plugin passes --gres=gpu:1)
   evaluate: &evaluation          # 16,384 windows
     runtime: 60
     mem_mb: 16000
-    gres: "gpu:1"
   ablation: *evaluation
   probes: *evaluation
   plan_cell_learned:             # one learned cell of 50 episodes on a GPU (about 1-2 min each, estimated)
     runtime: 30
     mem_mb: 8000
-    gres: "gpu:1"
   plan_cell_los:                 # a LOS cell: numpy only, seconds
     runtime: 5
     mem_mb: 1000

@@ -64,6 +64,10 @@ def _config(args, stage):
 
 def run(stage: str, args) -> None:
     st = STAGES[stage]
+    if st.device:  # before torch starts CUDA: one GPU of its own where there are several
+        from flowmo.device import claim_gpu
+
+        claim_gpu(log=lambda message: print(message, flush=True))
     if st.torch and args.threads:
         import torch
 

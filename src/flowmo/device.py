@@ -41,3 +41,61 @@ def describe_device(device) -> str:
         pass
     threads = torch.get_num_threads()
     return f"{name} CPU, {threads} thread{'s' if threads != 1 else ''}"
+
+
+#: The folder of the per-GPU lock files (``FLOWMO_GPU_LOCKS`` overrides it); relative to the workflow's
+#: working directory, beside Snakemake's own state.
+GPU_LOCKS = ".snakemake/flowmo/gpu-locks"
+_held = []  # the open lock file of the GPU this process took; closed (released) when the process ends
+
+
+def visible_gpus() -> list[str]:
+    """The NVIDIA GPUs this process may use, as ``CUDA_VISIBLE_DEVICES`` entries, found without starting CUDA:
+    that variable's entries where it is set, else the driver's list in /proc (empty without an NVIDIA driver)."""
+    import os
+
+    given = os.environ.get("CUDA_VISIBLE_DEVICES")
+    if given is not None:
+        return [d.strip() for d in given.split(",") if d.strip()]
+    try:
+        return [str(i) for i in range(len(os.listdir("/proc/driver/nvidia/gpus")))]
+    except OSError:
+        return []
+
+
+def claim_gpu(log=None) -> str | None:
+    """Pin this process to one GPU of its own before torch starts CUDA, where more than one is visible.
+
+    Snakemake bounds how many GPU jobs run at once (``resources: gpu=1`` on each such rule, ``--resources
+    gpu=N`` in the profile) but says nothing of which GPU a job gets. Each job takes the first GPU whose lock
+    file (``GPU_LOCKS``/<gpu>.lock) it can lock, holds the lock until it exits, and sets
+    ``CUDA_VISIBLE_DEVICES`` to it alone. With N jobs at most and N GPUs, one is always free; if none is (a run
+    given more GPU jobs than GPUs), the job shares the GPU its process id picks, and says so. With one GPU or
+    none it does nothing. Returns the GPU taken, or None.
+    """
+    import fcntl
+    import os
+
+    gpus = visible_gpus()
+    if len(gpus) <= 1:
+        return None
+    folder = os.environ.get("FLOWMO_GPU_LOCKS", GPU_LOCKS)
+    os.makedirs(folder, exist_ok=True)
+    for gpu in gpus:
+        f = open(os.path.join(folder, f"{gpu}.lock"), "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _held.append(f)
+        os.environ["CUDA_VISIBLE_DEVICES"] = gpu
+        if log:
+            log(f"GPU {gpu} of {','.join(gpus)} (its lock in {folder})")
+        return gpu
+    gpu = gpus[os.getpid() % len(gpus)]
+    os.environ["CUDA_VISIBLE_DEVICES"] = gpu
+    if log:
+        log(f"every GPU of {','.join(gpus)} is taken by another job: sharing GPU {gpu} (give the run "
+            f"--resources gpu=N with N at most the number of GPUs)")
+    return gpu

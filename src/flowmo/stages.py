@@ -40,27 +40,31 @@ class Stage:
     fixed: tuple = ()
     #: Whether it runs torch (its threads follow the rule's ``threads``).
     torch: bool = False
+    #: Whether it runs torch on the accelerator where there is one (``train.device``, ``plan.device``): its
+    #: rule declares ``resources: gpu=1``, so a profile that gives ``--resources gpu=N`` runs at most N of these
+    #: jobs at once, and each such job takes a GPU of its own (``flowmo.device.claim_gpu``).
+    device: bool = False
 
 
 STAGES = {
     "generate_dataset": Stage("flowmo.data:generate_dataset", "simulate one split's episodes into a dataset",
                               ("seed", "sim", "data"), ids=("split",), torch=True),
     "train": Stage("flowmo.train:train", "train one world model on the training split", TRAINING, ("model",),
-                   torch=True),
+                   torch=True, device=True),
     "count_params": Stage("flowmo.models:write_param_table", "the four models' parameter counts against the "
                           "paper's", ("models",), torch=True),
     "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
-                      EVALUATION, ("model",), torch=True),
+                      EVALUATION, ("model",), torch=True, device=True),
     "gather_prediction": Stage("flowmo.evaluate:gather_prediction", "all models' prediction CSVs in one"),
     "ablation": Stage("flowmo.evaluate:ablation", "FlowMo-WM with inferred, zero and shuffled context",
-                      EVALUATION, fixed=(("model", "flowmo"),), torch=True),
+                      EVALUATION, fixed=(("model", "flowmo"),), torch=True, device=True),
     "probes": Stage("flowmo.probes:run_probes", "frozen linear probes of every model's latents",
-                    ("seed", "render", "windows", "models", "train", "eval"), torch=True),
+                    ("seed", "render", "windows", "models", "train", "eval"), torch=True, device=True),
     "plan_cell_los": Stage("flowmo.plan.cell:write_cell", "one LOS cell of the planning grid",
                            ("seed", "sim", "plan.episodes"), ("method", "boat", "task", "flow")),
     "plan_cell_learned": Stage("flowmo.plan.cell:write_cell", "one learned cell of the planning grid",
                                ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.planner"),
-                               ("method", "boat", "task", "flow"), torch=True),
+                               ("method", "boat", "task", "flow"), torch=True, device=True),
     "summarize_plan": Stage("flowmo.plan.cell:summarize", "the planning cells' CSVs into the grid's summary"),
     "los_calibration": Stage("flowmo.plan.calibration:write_los_calibration",
                              "the grid's LOS cells against the paper's LOS block, by task, family and flow strength",

@@ -16,6 +16,8 @@ rule evaluate:
     conda:
         CONDA_ENV
     threads: 2
+    resources:
+        gpu=1,
     params:
         cfg=job("evaluate"),
     shell:
@@ -53,6 +55,8 @@ rule ablation:
     conda:
         CONDA_ENV
     threads: 2
+    resources:
+        gpu=1,
     params:
         cfg=job("ablation"),
     shell:
@@ -76,6 +80,8 @@ rule probes:
     conda:
         CONDA_ENV
     threads: 2
+    resources:
+        gpu=1,
     params:
         cfg=job("probes"),
         models=in_args(MODEL_FILES),

@@ -17,6 +17,8 @@ rule plan_cell_learned:
     conda:
         CONDA_ENV
     threads: 1
+    resources:
+        gpu=1,
     params:
         cfg=job("plan_cell_learned"),
     shell:

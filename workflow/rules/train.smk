@@ -20,6 +20,10 @@ rule train:
     # about their 1-thread speed (paper/PROTOCOL.md, section 21). Never two 2-thread torch processes at once.
     # The trainings go before the other jobs (priority, above): the run's critical path is PlaNet/RSSM's training.
     threads: 1
+    # One GPU: a profile that gives `--resources gpu=N` (profiles/gpu) runs at most N of the torch-on-device jobs
+    # (training, evaluation, ablation, probes, learned cells) at once; without it, the resource bounds nothing.
+    resources:
+        gpu=1,
     params:
         cfg=job("train"),
     shell:
