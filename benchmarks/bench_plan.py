@@ -37,7 +37,7 @@ from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
 
 sys.path.insert(0, str(Path(__file__).parent))
-from baseline import CHILD, fastest, interleaved, matmul_gflops, without_baseline_args  # noqa: E402
+from baseline import CHILD, fastest, interleaved, matmul_gflops, without_baseline_args
 
 
 def measure(args) -> dict:

@@ -35,7 +35,7 @@ from flowmo.train import batch_windows, model_section, train_step
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
 sys.path.insert(0, str(Path(__file__).parent))
-from baseline import CHILD, interleaved, matmul_gflops, without_baseline_args  # noqa: E402
+from baseline import CHILD, interleaved, matmul_gflops, without_baseline_args
 
 
 def _step(model, opt, batcher, pool, batch, seed, w, k):

@@ -89,7 +89,7 @@ data:
     yaw_rate: [-0.3, 0.3]        # r [rad/s]
 
 render:
-  size: 32                       # image side [px]; paper: 160 (32 px: 3.3x cheaper steps than 64 px, see README)
+  size: 32                       # image side [px]; paper: 160 (32 px: 3.3x cheaper steps than 64 px, PROTOCOL 14)
   hull_scale: auto               # the hull drawn k times its size, or auto: as many pixels as at 160 px (PROTOCOL 7)
 
 windows:

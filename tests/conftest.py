@@ -81,7 +81,8 @@ UNIT_ONLY = "FLOWMO_TESTS_UNIT_ONLY"
 
 
 #: The fixtures that run the workflow: a test that uses one, directly or through another fixture, is marked
-#: ``pipeline`` (``pytest -m "not pipeline"`` runs the unit tests alone).
+#: ``pipeline`` (``pytest -m "not pipeline"`` runs the unit tests alone); the tests that run the workflow or
+#: the package end to end in processes of their own carry the mark themselves.
 WORKFLOW_FIXTURES = {"workdir", "quick_workdir"}
 
 

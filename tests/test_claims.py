@@ -13,15 +13,16 @@ import re
 import numpy as np
 import pytest
 import torch
+from conftest import profile
 
 from flowmo import paper_values as P
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.figures.claims import QUANTITIES, claims, write_claims
 from flowmo.io import write_csv
 from flowmo.names import LABELS, METHODS, MODELS
 
-PAPER_CFG = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/paper.yaml"])
-DEFAULT_CFG = load([REPO_ROOT / "config/config.yaml"])
+PAPER_CFG = profile("paper")
+DEFAULT_CFG = profile("default")
 N_WINDOWS, N_EPISODES, H = 480, 96, 60
 #: The paper's prediction numbers, as planted (the comparison models' other values: clearly worse).
 PREDICTION = {"flowmo": {"pos@20": 0.151, "pos@60": 0.344, "heading@60": 0.110},

@@ -11,9 +11,8 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import Float64Batches, assert_order_close, one_step
+from conftest import Float64Batches, assert_order_close, one_step, profile
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset, load_dataset
 from flowmo.evaluate import encode_all, rollout_all
 from flowmo.models import MODELS, build, model_section
@@ -25,7 +24,7 @@ pytestmark = pytest.mark.skipif(DEVICE is None, reason="no CUDA device (FLOWMO_C
 
 @pytest.fixture(scope="module")
 def cfg():
-    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    return profile("test")
 
 
 @pytest.fixture(scope="module")

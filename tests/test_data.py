@@ -5,8 +5,8 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import profile
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import DatasetError, build_episodes, generate_dataset, load_dataset
 from flowmo.sim import BOATS, FLOW_FAMILIES, rollout
 from flowmo.sim.episodes import MODES, sample_episode, simulate
@@ -14,7 +14,7 @@ from flowmo.sim.episodes import MODES, sample_episode, simulate
 
 @pytest.fixture(scope="module")
 def small_cfg():
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = profile("test")
     cfg["data"]["train_episodes"] = 30
     cfg["data"]["test_episodes"] = 12
     return cfg

@@ -20,6 +20,7 @@ def run(*args, tmp_path):
                           timeout=600)
 
 
+@pytest.mark.pipeline
 def test_the_device_check_runs_on_cpu_at_tiny_sizes(tmp_path):
     out = tmp_path / "check.json"
     proc = run("--cpu", "--tiny", "--out", str(out), "--threads", "1", tmp_path=tmp_path)

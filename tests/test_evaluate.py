@@ -5,8 +5,8 @@ import copy
 import numpy as np
 import pytest
 import torch
+from conftest import profile
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import load_dataset
 from flowmo.evaluate import (
     ablation,
@@ -23,7 +23,7 @@ from flowmo.stats import boot_r2, episode_draws, percentile_interval, r2
 
 @pytest.fixture(scope="module")
 def cfg():
-    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    return profile("test")
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,9 @@ import csv
 
 import numpy as np
 import pytest
+from conftest import profile
 
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.names import METHODS, MODELS
 
 FLOWS = ("none", "uniform", "vortex")
@@ -114,7 +115,7 @@ def test_heatmap_values_equal_the_summary(results):
 def test_figures_rebuild_byte_identically(results, tmp_path):
     from flowmo.figures import architecture, experimental_setup, failure_by_flow, prediction_success
 
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = profile("test")
     builds = {
         "pred": lambda o: prediction_success.build(results["prediction"], results["plan_summary"], o + ".pdf",
                                                    o + ".png"),
@@ -135,7 +136,7 @@ def test_qualitative_rollouts_from_cell_trajectories(tmp_path):
     from flowmo.figures import qualitative_rollouts
     from flowmo.plan.cell import write_cell
 
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = profile("test")
     cfg["plan"]["tasks"] = ["reach", "station_keeping"]
     flows = qualitative_rollouts.row_flows(cfg["plan"]["tasks"], cfg["plan"]["flows"])
     assert len(set(flows.values())) == 2, "a different family per row where the grid allows"

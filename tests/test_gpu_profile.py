@@ -38,6 +38,7 @@ def test_the_gpu_rules_are_the_stages_that_run_torch_on_the_device():
     assert {"generate_dataset", "count_params", "fig_architecture"} <= {n for n, s in STAGES.items() if s.torch}
 
 
+@pytest.mark.pipeline
 def test_the_paper_profiles_dry_run_puts_one_gpu_on_exactly_the_torch_rules(tmp_path):
     proc = subprocess.run(snakemake_as_user(tmp_path, "-n", "all", "--configfile", str(REPO_ROOT / "config" /
                                                                                      "paper.yaml"),

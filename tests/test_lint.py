@@ -37,15 +37,17 @@ def _snakemake(workdir, *args):
     return subprocess.run(snakemake_as_user(workdir, *args), capture_output=True, text=True)
 
 
+@pytest.mark.pipeline
 def test_snakemake_lint_reports_nothing(tmp_path):
     proc = _snakemake(tmp_path, "--lint")
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "your workflow is in a good condition" in out, out
 
 
+@pytest.mark.pipeline
 def test_every_run_reads_the_workflow_profile_and_its_slow_timers(tmp_path):
     """`snakemake --cores 2 all` with no flag reads workflow/profiles/default, whose rate limiter wakes the
-    scheduler every 10 s rather than every 1 s (README: the scheduler's timers and the two cores)."""
+    scheduler every 10 s rather than every 1 s (docs/performance.md: the scheduler and the two cores)."""
     import yaml
 
     profile = REPO_ROOT / "workflow" / "profiles" / "default" / "config.yaml"

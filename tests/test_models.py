@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 import torch
-from conftest import assert_order_close
+from conftest import assert_order_close, profile
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import Dataset, build_episodes
 from flowmo.models import MODELS, PAPER_PARAMS, build, n_params
 from flowmo.models.flowmo import LONG, SHORT
@@ -17,7 +16,7 @@ from flowmo.windows import HISTORY, WindowBatcher, draw_pool, pose_targets, vali
 
 @pytest.fixture(scope="module")
 def cfg():
-    return load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    return profile("test")
 
 
 @pytest.fixture(scope="module")
@@ -248,13 +247,13 @@ def test_the_fused_computations_equal_the_paper_form_to_rounding(cfg, batcher, n
     emb = m.encoder(b["frames"]).detach()[b["index"]]
     if name == "flowmo":
         state = tuple(x.detach() for x in m.encode_embeddings(emb, b["hist_actions"]))
-        fused = lambda mm, st, fut: mm.rollout(st, fut)[0]  # noqa: E731
-        inputs = lambda dt: (tuple(x.to(dt) for x in state), b["fut_actions"].to(dt))  # noqa: E731
+        fused = lambda mm, st, fut: mm.rollout(st, fut)[0]
+        inputs = lambda dt: (tuple(x.to(dt) for x in state), b["fut_actions"].to(dt))
         written = _flowmo_as_written
     else:
         m._noise = torch.randn(len(b["index"]), emb.shape[1], m.stoch)
-        fused = lambda mm, e, a: mm.encode_embeddings(e, a)  # noqa: E731
-        inputs = lambda dt: (emb.to(dt), b["hist_actions"].to(dt))  # noqa: E731
+        fused = lambda mm, e, a: mm.encode_embeddings(e, a)
+        inputs = lambda dt: (emb.to(dt), b["hist_actions"].to(dt))
         written = _rssm_filtering_as_written
     variant = _outputs_and_grads(m, lambda *x: fused(m, *x), inputs(torch.float32))
     reference = _outputs_and_grads(m, lambda *x: written(m, *x), inputs(torch.float32))

@@ -5,7 +5,7 @@ import csv
 
 import numpy as np
 import pytest
-from conftest import assert_order_close, widened
+from conftest import assert_order_close, profile, widened
 
 from flowmo.config import default_config
 from flowmo.plan.los import LOS_METHODS, LOSController
@@ -236,9 +236,8 @@ def test_sampling_planner_with_the_true_simulator_reaches_its_floor(boat):
 @pytest.fixture(scope="module")
 def tiny_models(workdir):
     """The test profile's config, training data and four trained models, from the workflow run the suite shares."""
-    from flowmo.config import REPO_ROOT, load
 
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = profile("test")
     return cfg, workdir / "results" / "data" / "train", workdir / "results" / "models"
 
 
@@ -295,9 +294,8 @@ def _settings(**budget):
 
 
 def _plan_cfg(**planner):
-    from flowmo.config import REPO_ROOT, load
 
-    cfg = load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"])
+    cfg = profile("test")
     cfg["plan"]["episodes"] = 3
     cfg["plan"]["planner"].update(planner)
     return cfg

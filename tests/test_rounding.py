@@ -80,6 +80,7 @@ KERNEL_PATHS = {
 }
 
 
+@pytest.mark.pipeline
 @pytest.mark.skipif(bool(os.environ.get(UNIT_ONLY)), reason="already a rerun on another kernel path")
 @pytest.mark.parametrize("path", KERNEL_PATHS)
 def test_the_numeric_unit_tests_pass_on_other_kernel_paths(path):

@@ -15,10 +15,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
-from conftest import QUICK_OVERLAY, TEST_PROFILE, assert_order_close
+from conftest import QUICK_OVERLAY, assert_order_close, profile
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.train import lr_at
 
 SCRIPT = """
@@ -67,6 +67,7 @@ def adam_step_bound(lrs, beta1: float, beta2: float) -> float:
     return 2 * total
 
 
+@pytest.mark.pipeline
 def test_outputs_at_one_and_two_threads(tmp_path):
     runs = {}
     for threads in (1, 2):  # one after the other: never two 2-thread torch processes side by side
@@ -85,14 +86,14 @@ def test_outputs_at_one_and_two_threads(tmp_path):
         assert (one / name).read_bytes() == (two / name).read_bytes(), f"LOS cell {name}"
     # one training step: at 2 threads as at 1, up to the order of float32 sums
     s1, s2 = (torch.load(run / "step.pt", weights_only=True) for run in (one, two))
-    grads = lambda s: {k: v for k, v in s.items() if k != "scalars"}  # noqa: E731
+    grads = lambda s: {k: v for k, v in s.items() if k != "scalars"}
     assert_order_close(grads(s2["float32"]), grads(s1["float32"]), grads(s1["exact"]), "gradients at 2 threads")
     assert_order_close(s2["float32"]["scalars"], s1["float32"]["scalars"], s1["exact"]["scalars"],
                        "the loss and its terms at 2 threads")
     # a short run: two runs part by no more than Adam lets any weight move
     a, b = (torch.load(run / "lewm.pt", weights_only=True)["model_state"] for run in (one, two))
     assert a.keys() == b.keys()
-    tc = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE, QUICK_OVERLAY])["train"]
+    tc = profile("quick")["train"]
     bound = adam_step_bound([lr_at(t, tc) for t in range(int(tc["steps"]))], 0.9, 0.999)  # AdamW's betas
     diff = torch.cat([(a[k] - b[k]).abs().flatten() for k in a if a[k].is_floating_point()])
     assert float(diff.max()) <= bound, f"weights differ by up to {float(diff.max()):.2e} (Adam's bound {bound:.1e})"

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import QUICK_OVERLAY, TEST_PROFILE, UNIT_ROUNDOFF_32, assert_order_close, one_step, step_windows
+from conftest import UNIT_ROUNDOFF_32, assert_order_close, one_step, profile, step_windows
 
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import generate_dataset
 from flowmo.models import MODELS
 from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose_losses, train
@@ -23,7 +22,7 @@ from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose
 def cfg():
     """The quick profile: these tests train their own short runs (the test profile's trained set is the
     workflow fixture's, `held_out`)."""
-    return load([REPO_ROOT / "config/config.yaml", TEST_PROFILE, QUICK_OVERLAY])
+    return profile("quick")
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +54,7 @@ def test_short_training_lowers_the_loss(name, cfg, data_dir, tmp_path):
 
 @pytest.fixture(scope="module")
 def held_out(workdir):
-    return held_out_position_errors(workdir, load([REPO_ROOT / "config/config.yaml", REPO_ROOT / "config/test.yaml"]))
+    return held_out_position_errors(workdir, profile("test"))
 
 
 def held_out_position_errors(workdir, cfg):
@@ -94,7 +93,7 @@ NOT_YET = {"tdmpc2": (
     "0.091 after 500 (the test profile), 0.088 after 600, 0.086 after 1,200 (its current pose by then 0.024: "
     "the rollout loses it), 0.075 after 600 steps of batch 16; with the hull at the paper's pixel size "
     "(render.hull_scale auto) 0.086 after 500, where the other three reach 0.028, 0.038 and 0.044 "
-    "(paper/PROTOCOL.md section 18, \"TD-MPC2's layers\" and \"The hull at the paper's pixel size\")")}
+    "(docs/experiments.md section 18, \"TD-MPC2's layers\" and \"The hull at the paper's pixel size\")")}
 
 
 @pytest.mark.parametrize("name", [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[m]))
@@ -181,6 +180,7 @@ def test_training_is_deterministic(cfg, data_dir, tmp_path):
     assert la == lb
 
 
+@pytest.mark.pipeline
 def test_resume_after_kill_equals_uninterrupted(cfg, data_dir, tmp_path):
     c = copy.deepcopy(cfg)
     c["train"].update(steps=60, batch=4, checkpoint_every=4, log_every=2)

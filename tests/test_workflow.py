@@ -4,9 +4,10 @@ import csv
 import shutil
 from pathlib import Path
 
-from conftest import REPO_MARK, TEST_PROFILE, snakemake
+import pytest
+from conftest import REPO_MARK, TEST_PROFILE, profile, snakemake
 
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.data import generate_dataset, load_dataset
 from flowmo.figures.claims import VERDICTS
 from flowmo.figures.claims import claims as claims_catalogue
@@ -23,7 +24,7 @@ def test_all_runs_on_the_test_profile(workdir):
         assert (workdir / "paper" / "flowmo-wm.pdf").read_bytes()[:4] == b"%PDF"
     for split in ("train", "test"):
         ds = load_dataset(workdir / "results" / "data" / split, expect={"split": split})
-        assert ds.n_episodes == load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])["data"][f"{split}_episodes"]
+        assert ds.n_episodes == profile("test")["data"][f"{split}_episodes"]
         log = (workdir / "results" / "logs" / "generate_dataset" / f"{split}.log").read_text().splitlines()
         assert log[0].startswith("config: .snakemake/flowmo/config-"), "the log names the run config it read"
         assert log[1].startswith(split)
@@ -31,7 +32,7 @@ def test_all_runs_on_the_test_profile(workdir):
 
 
 def test_workflow_output_equals_the_command_run_by_hand(workdir, tmp_path):
-    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    cfg = profile("test")
     by_hand = generate_dataset(cfg, "test", tmp_path / "test", log=lambda m: None)
     wf = workdir / "results" / "data" / "test"
     def files(d):  # snakemake marks directory outputs with a hidden .snakemake_timestamp
@@ -53,7 +54,7 @@ def planned(workdir, profile) -> dict:
 def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(workdir, tmp_path):
     assert planned(workdir, TEST_PROFILE) == {}
     base = TEST_PROFILE.read_text()
-    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    cfg = profile("test")
     cells_per_method = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
     render = tmp_path / "render.yaml"
     render.write_text(base.replace("size: 24", "size: 32"))
@@ -123,7 +124,7 @@ def test_planning_grid_outputs(workdir):
     from flowmo.names import METHODS
     from flowmo.plan.cell import load_trajectories
 
-    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    cfg = profile("test")
     plan = workdir / "results" / "plan"
     starts = {}
     for m in METHODS:
@@ -185,7 +186,7 @@ def test_tables_figures_numbers_and_claims(workdir):
 def test_models_and_parameter_table(workdir):
     from flowmo.train import load_model
 
-    cfg = load([REPO_ROOT / "config/config.yaml", TEST_PROFILE])
+    cfg = profile("test")
     for m in MODELS:
         model, meta = load_model(workdir / "results" / "models" / f"{m}.pt", expect_model=m, cfg=cfg)
         assert meta["step"] == cfg["train"]["steps"]
@@ -196,6 +197,7 @@ def test_models_and_parameter_table(workdir):
     assert all(abs(float(r.split(",")[-1])) < 1.0 for r in rows[1:])
 
 
+@pytest.mark.pipeline
 def test_bad_config_stops_the_workflow_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("sim:\n  boats:\n    twin:\n      masss: [1, 2]\n")

@@ -40,5 +40,4 @@ COUNTS = {
 }
 #: The rest of the paper's protocol, as the text states it.
 PROTOCOL = {"image_size": 160, "steps": 20_000, "batch": 256, "lr": 3e-4, "history": 32, "horizon": 60,
-            "candidates": 512, "planner_horizon": 45, "iterations": 4, "elites": 64,
-            "device": "NVIDIA RTX 5090 GPU"}
+            "candidates": 512, "planner_horizon": 45, "iterations": 4, "elites": 64}

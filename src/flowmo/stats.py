@@ -176,7 +176,7 @@ def family_effect_test(success, family, task, n_perm: int, rng) -> dict:
     variance, fractions squared) and the one-sided p value of "more variance than chance"."""
     s = np.asarray(success, dtype=np.float64)
     _, fam = _one_hot(family)
-    stat = lambda x: ((x @ fam) / fam.sum(axis=0)).var(axis=-1, ddof=1)  # noqa: E731
+    stat = lambda x: ((x @ fam) / fam.sum(axis=0)).var(axis=-1, ddof=1)
     null = stat(s[_shuffle_within(task, n_perm, rng)])
     return {"variance": float(stat(s)), "p": _p_values(float(stat(s)), null)[0]}
 

@@ -77,8 +77,9 @@ def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
 def pose_losses(pred: torch.Tensor, target: torch.Tensor, w: dict) -> dict:
     """The loss terms of the module docstring from (B, H+1, 4) predictions and targets.
 
-    Positions enter the loss in units of ``w["position_scale"]`` metres (10, the workspace's side: y as
-    stored; PROTOCOL 10 on what "normalized" may mean), headings as (cos, sin).
+    Positions enter the loss in units of ``w["position_scale"]`` metres (``train.loss.position_scale``:
+    2.887 m, the positions' standard deviation, in every profile; 10, the workspace's side, would leave them
+    as stored; PROTOCOL 10 on what "normalized" may mean), headings as (cos, sin).
     """
     scale = float(w["position_scale"])
     if scale != WORKSPACE:
@@ -178,7 +179,7 @@ def train_step(model, opt, batcher, windows, w, grad_clip, name="model", step=0,
     opt.step()
     if len(parts) == 1:
         return parts[0][1:]
-    weighed = lambda i, k: sum(p[0] * p[i][k] for p in parts)  # noqa: E731
+    weighed = lambda i, k: sum(p[0] * p[i][k] for p in parts)
     return (sum(p[0] * p[1] for p in parts), {k: weighed(2, k) for k in parts[0][2]},
             {k: weighed(3, k) for k in parts[0][3]})
 

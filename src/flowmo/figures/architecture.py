@@ -12,10 +12,10 @@ from __future__ import annotations
 def describe(cfg: dict) -> dict:
     """Sizes and parameter counts of FlowMo-WM's parts from the ``models`` config (builds the model)."""
     from flowmo.models import build, model_section
+    from flowmo.models import n_params as count
     from flowmo.models.flowmo import LONG, SHORT, STRIDE
 
     model = build("flowmo", model_section(cfg, "flowmo"))
-    count = lambda mod: sum(p.numel() for p in mod.parameters())  # noqa: E731
     sec = model_section(cfg, "flowmo")
     return {
         "channels": list(sec["channels"]), "embed": sec["embed"], "z": sec["z_dim"], "c": sec["c_dim"],

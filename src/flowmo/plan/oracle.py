@@ -19,7 +19,7 @@ class OraclePredictor:
     """Predicts candidates' poses by simulating them from the episodes' true states, flows and parameters."""
 
     def __init__(self, boats, params, flows, dt, substeps, candidates):
-        rep = lambda xs: [x for x in xs for _ in range(candidates)]  # noqa: E731
+        rep = lambda xs: [x for x in xs for _ in range(candidates)]
         self.dyn = Dynamics(rep(list(boats)), np.repeat(params, candidates, axis=0), rep(list(flows)), dt, substeps)
         self.state = None
 

@@ -46,10 +46,6 @@ def _unit(a):
     return np.array([np.cos(a), np.sin(a)])
 
 
-def _inside(p) -> bool:
-    return bool(np.all((p >= INSIDE[0]) & (p <= INSIDE[1])))
-
-
 def sample_task(task: str, rng: np.random.Generator) -> TaskInstance:
     """Draw one instance of ``task``: start pose and goals."""
     if task not in TASKS:

@@ -100,9 +100,6 @@ class VehicleParams:
     def __getitem__(self, name: str) -> float:
         return float(self.values[PARAM_NAMES.index(name)])
 
-    def as_dict(self) -> dict[str, float]:
-        return {k: float(x) for k, x in zip(PARAM_NAMES, self.values)}
-
 
 def sample_vehicle(boat: str, rng: np.random.Generator, cfg: dict | None = None) -> VehicleParams:
     """Draw one boat's physical parameters, each uniform in its config range.
