@@ -17,6 +17,7 @@ from flowmo.evaluate import (
     heading_error,
     position_error,
 )
+from flowmo.names import PROBE_TARGETS
 from flowmo.probes import fit_probe, run_probes
 from flowmo.stats import boot_r2, episode_draws, percentile_interval, r2
 
@@ -82,6 +83,37 @@ def test_probes_recover_a_planted_signal_and_not_noise():
     assert abs(score(noise)) < 0.05
     half = x[:, :1] + rng.standard_normal((400, 1))  # signal and noise of equal variance: R^2 = 1/2
     assert 0.35 < score(half) < 0.65
+
+
+def test_the_flow_family_probe_decodes_a_planted_family_code_and_not_noise():
+    """The family indicators as a probe target: features that carry the family (its code in a few directions,
+    plus noise) decode it; noise does not; a family absent from either half is left out, not scored."""
+    from flowmo.probes import informative_columns
+
+    rng = np.random.default_rng(3)
+    episodes = np.repeat(np.arange(80), 5)
+    family = np.repeat(rng.choice([0, 1, 2, 4, 7], size=80), 5)  # families 3, 5, 6, 8, 9 never occur
+    family[episodes % 2 == 1] = np.where(family[episodes % 2 == 1] == 7, 0, family[episodes % 2 == 1])  # 7: fit only
+    y = (family[:, None] == np.arange(10)[None, :]).astype(float)
+    fit = episodes % 2 == 0
+    cols = informative_columns(y, fit)
+    assert list(cols) == [0, 1, 2, 4], "every family present in both halves, and only those"
+    y = y[:, cols]
+    alphas = np.logspace(-2, 5, 15)
+    code = y @ rng.standard_normal((4, 6)) + 0.1 * rng.standard_normal((400, 6))
+    carried = np.concatenate([code, rng.standard_normal((400, 10))], axis=1)
+    assert r2(y[~fit], fit_probe(carried[fit], y[fit], carried[~fit], alphas)) > 0.7
+    noise = rng.standard_normal((400, 16))
+    y_hat = fit_probe(noise[fit], y[fit], noise[~fit], alphas)
+    assert r2(y[~fit], y_hat) < 0.1
+    # a resample that drew no episode of a family: that column has no R^2 there, the others' mean stands
+    draws = np.zeros((1, int((~fit).sum())))
+    keep = family[~fit] != 4
+    draws[0, keep] = 1.0
+    got = boot_r2(y[~fit], y_hat, draws)
+    assert np.isfinite(got).all()
+    per_column = [r2(y[~fit][keep][:, [k]], y_hat[keep][:, [k]]) for k in range(3)]
+    np.testing.assert_allclose(got[0], np.mean(per_column), rtol=1e-9)
 
 
 def test_r2_bootstrap_interval_covers_the_planted_value_and_matches_the_plain_r2():
@@ -237,5 +269,35 @@ def test_probe_table(cfg, setup, tmp_path):
     assert all(np.isfinite([float(r[4]), float(r[5])]).all() and float(r[4]) <= float(r[5]) for r in rows[1:])
     feats = {(r[0], r[1]) for r in rows[1:]}
     assert feats == {("flowmo", "z"), ("flowmo", "c"), ("flowmo", "z+c"), ("lewm", "latent")}
-    assert {r[2] for r in rows[1:]} == {"momentum", "local_flow", "drift"}
+    assert {"momentum", "local_flow", "drift"} <= {r[2] for r in rows[1:]} <= set(PROBE_TARGETS)
     assert all(int(r[6]) + int(r[7]) == cfg["eval"]["windows"] for r in rows[1:])
+
+
+def test_the_flow_family_is_probed_exactly_where_a_family_varies_in_both_halves(cfg, setup, tmp_path, monkeypatch):
+    """No family of the test profile's 10 test episodes is in both halves (fit: even episodes, score: odd), so
+    the flow-family probe is skipped there. With the families relabelled so that two repeat in both halves, every
+    model and feature set gets a flow-family row, scored on those two indicators."""
+    import flowmo.probes as probes
+
+    data, models = setup
+    ds = load_dataset(data["test"])
+    windows = eval_windows(ds, cfg)
+    fit = windows[:, 0] % 2 == 0
+    own = probes.probe_targets(ds, windows)["flow_family"]
+    assert len(probes.informative_columns(own, fit)) == 0
+    out = run_probes(copy.deepcopy(cfg), data["test"], tmp_path / "own.csv", log=lambda m: None, **models)
+    assert "flow_family" not in out.read_text()
+
+    original = probes.probe_targets
+
+    def relabelled(ds, windows):
+        targets = original(ds, windows)
+        two = (windows[:, 0] % 4) // 2  # episodes 0, 1 | 2, 3 | ...: both families in both halves
+        targets["flow_family"] = (two[:, None] == np.arange(10)[None, :]).astype(np.float64)
+        return targets
+
+    monkeypatch.setattr(probes, "probe_targets", relabelled)
+    out = run_probes(copy.deepcopy(cfg), data["test"], tmp_path / "two.csv", log=lambda m: None, **models)
+    rows = [r.split(",") for r in out.read_text().splitlines()[1:] if ",flow_family," in r]
+    assert {(r[0], r[1]) for r in rows} == {("flowmo", "z"), ("flowmo", "c"), ("flowmo", "z+c"), ("lewm", "latent")}
+    assert all(np.isfinite([float(x) for x in r[3:6]]).all() and float(r[4]) <= float(r[5]) for r in rows)

@@ -50,6 +50,11 @@ FLOW_LABELS = {
     "shear": "Shear", "turbulent_patch": "Turbulent patch", "random_fourier": "Random Fourier",
 }
 
+#: The targets of the frozen linear probes (``flowmo.probes``): the paper's three (its representation analysis
+#: and probe table), then the flow family, a diagnostic of what the context holds of the flow.
+PAPER_PROBE_TARGETS = ("momentum", "local_flow", "drift")
+PROBE_TARGETS = (*PAPER_PROBE_TARGETS, "flow_family")
+
 #: The horizons the paper reports (pos@20, pos@60, heading@60).
 REPORTED_HORIZONS = (20, 60)
 

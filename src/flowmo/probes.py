@@ -9,7 +9,11 @@ SimNorm latent z_t).  Targets, for analysis only (never seen in training):
   velocity over ground and yaw rate;
 * ``local_flow``: the world-frame flow velocity (V_x, V_y) at the vehicle at t;
 * ``drift``: the episode-level drift, the episode's mean flow velocity
-  (mean V_x, mean V_y) along its states.
+  (mean V_x, mean V_y) along its states;
+* ``flow_family``: which of the ten hidden flow families the episode has, as
+  its indicators (one column per family present among both halves' episodes,
+  below): not one of the paper's probes, a diagnostic of what the context c_t
+  holds of the flow beyond its local value.
 
 Fit on the windows of one half of the test episodes (even episode index),
 score on the other half (odd): disjoint episodes.  Features are standardized
@@ -33,9 +37,10 @@ from sklearn.preprocessing import StandardScaler
 
 from flowmo.evaluate import EvaluationError, encode_all, eval_model, eval_setup
 from flowmo.io import write_csv
+from flowmo.names import FLOW_FAMILIES, PROBE_TARGETS
 from flowmo.stats import boot_r2, episode_draws, percentile_interval
 
-TARGETS = ("momentum", "local_flow", "drift")
+TARGETS = PROBE_TARGETS
 
 
 def probe_targets(ds, windows: np.ndarray) -> dict[str, np.ndarray]:
@@ -44,7 +49,15 @@ def probe_targets(ds, windows: np.ndarray) -> dict[str, np.ndarray]:
         "momentum": ds["states"][ep, t, 3:6],
         "local_flow": ds["local_flow"][ep, t],
         "drift": ds["drift"][ep, :2],
+        "flow_family": (ds["flow_family"][ep][:, None] == np.arange(len(FLOW_FAMILIES))[None, :]).astype(
+            np.float64),
     }
+
+
+def informative_columns(y: np.ndarray, fit: np.ndarray) -> np.ndarray:
+    """The target columns that vary in both the fit and the score set: a family's indicator where both halves
+    hold episodes with and without it (R^2 of a column constant in the score set is undefined)."""
+    return np.flatnonzero((y[fit].std(axis=0) > 0) & (y[~fit].std(axis=0) > 0))
 
 
 def features(name: str, state) -> dict[str, np.ndarray]:
@@ -86,9 +99,17 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
         for fname, x in features(name, state).items():
             for tname in TARGETS:
                 y = targets[tname].reshape(len(windows), -1)
+                if tname == "flow_family":
+                    y = y[:, informative_columns(y, fit)]
+                    if y.shape[1] == 0:
+                        log(f"{name} {fname:6s} -> {tname:10s} skipped: no family varies in both halves")
+                        continue
                 y_hat = fit_probe(x[fit], y[fit], x[~fit], alphas)
                 r2 = r2_score(y[~fit], y_hat, multioutput="uniform_average")
-                lo, hi = percentile_interval(boot_r2(y[~fit], y_hat, draws))
+                boot = boot_r2(y[~fit], y_hat, draws)
+                if not np.isfinite(boot).all():  # resamples in which no column varies carry no R^2
+                    boot = boot[np.isfinite(boot)]
+                lo, hi = percentile_interval(boot)
                 rows.append([name, fname, tname, f"{r2:.6f}", f"{lo:.6f}", f"{hi:.6f}", int(fit.sum()),
                              int((~fit).sum())])
                 log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f} [{lo:+.3f}, {hi:+.3f}]")

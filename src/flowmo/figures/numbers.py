@@ -22,6 +22,7 @@ from flowmo.figures.ablation_table import values as ablation_values
 from flowmo.figures.claims import MAGNITUDE_FAR, data_counts, profile_name, tally
 from flowmo.figures.common import BOATS, LABELS, LOS_METHODS, MODELS, FigureError, read_csv
 from flowmo.io import atomic_write_text
+from flowmo.names import PAPER_PROBE_TARGETS
 
 
 def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
@@ -45,7 +46,7 @@ def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
     rows = read_csv(probes, ("model", "features", "target", "r2"))
     for r in rows:
         v[f"probe:{r['model']}:{r['features']}:{r['target']}"] = float(r["r2"])
-    for t in ("momentum", "local_flow", "drift"):
+    for t in PAPER_PROBE_TARGETS:
         if f"probe:flowmo:z+c:{t}" not in v:
             raise FigureError(f"{probes}: lacks FlowMo-WM's [z, c] probe of {t}")
     rows = read_csv(plan_summary, ("method", "boat", "task", "flow", "episodes", "successes", "failure_pct"))

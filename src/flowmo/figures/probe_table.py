@@ -4,8 +4,8 @@ model's features to momentum, local flow and episode drift, from ``results/eval/
 from __future__ import annotations
 
 from flowmo.figures.common import LABELS, MODELS, FigureError, read_csv, write_table
+from flowmo.names import PAPER_PROBE_TARGETS as TARGETS
 
-TARGETS = ("momentum", "local_flow", "drift")
 TARGET_LABELS = {"momentum": "Momentum", "local_flow": "Local flow", "drift": "Episode drift"}
 FEATURE_LABELS = {"z": "$z_t$", "c": "$c_t$", "z+c": "$[z_t, c_t]$", "latent": "latent"}
 
