@@ -242,13 +242,12 @@ def gpu_profile_projection(summary: dict, cfg, gpus: int) -> dict:
     each paying the start-up) longest first over the GPUs, beside the 320 LOS cells on the other cores; the
     tables, figures and paper after (a minute in the default run, left out)."""
     steps, up = int(cfg["train"]["steps"]), summary.get("startup", {}).get("wall_s", 0.0)
-    jobs = []
+    jobs, cells = [], 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
     for name in MODEL_NAMES:
         jobs.append(summary["throughput"][f"{name}/fp32"]["step_s"] * steps + up)
         ev = summary["evaluation"][name]
         jobs.append(ev["chunk_s"] * ev["chunks_in_the_stage"] + up)
         plan = summary["planning"][name]
-        cells = 2 * len(cfg["plan"]["tasks"]) * len(cfg["plan"]["flows"])
         jobs += [plan["decision_s"] * plan["decisions_in_the_stage"] / cells + up] * cells
     cores = os.cpu_count() or 1
     los = summary["los"]["wall_s"] * summary["los"]["units"] / max(1, cores - 4)  # 4 threads: the GPU job's

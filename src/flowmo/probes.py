@@ -40,8 +40,6 @@ from flowmo.io import write_csv
 from flowmo.names import FLOW_FAMILIES, PROBE_TARGETS
 from flowmo.stats import boot_r2, episode_draws, percentile_interval
 
-TARGETS = PROBE_TARGETS
-
 
 def probe_targets(ds, windows: np.ndarray) -> dict[str, np.ndarray]:
     ep, t = windows[:, 0], windows[:, 1]
@@ -97,7 +95,7 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
         net = eval_model(cfg, name, path, batcher)
         state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]), stage=f"probes of {name}")[0]
         for fname, x in features(name, state).items():
-            for tname in TARGETS:
+            for tname in PROBE_TARGETS:
                 y = targets[tname].reshape(len(windows), -1)
                 if tname == "flow_family":
                     y = y[:, informative_columns(y, fit)]

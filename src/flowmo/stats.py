@@ -97,11 +97,9 @@ def boot_r2(y: np.ndarray, y_hat: np.ndarray, weights: np.ndarray) -> np.ndarray
     w = weights.sum(axis=1, keepdims=True)
     ss_res = weights @ (y - y_hat) ** 2
     ss_tot = weights @ (y * y) - (weights @ y) ** 2 / w
-    constant = ss_tot <= 1e-12 * np.maximum(1.0, (weights @ (y * y)))
-    if not constant.any():
-        return (1 - ss_res / ss_tot).mean(axis=1)
     # a column constant in a resample (an indicator target whose class the resample did not draw) has no R^2
     # there: the resample's R^2 is the mean over its other columns, and NaN where it has none
+    constant = ss_tot <= 1e-12 * np.maximum(1.0, (weights @ (y * y)))
     r2 = np.where(constant, 0.0, 1 - ss_res / np.where(constant, 1.0, ss_tot))
     valid = (~constant).sum(axis=1)
     return np.where(valid > 0, r2.sum(axis=1) / np.maximum(valid, 1), np.nan)
