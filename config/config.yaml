@@ -143,6 +143,8 @@ train:
   device: auto                   # auto (cuda if available), cpu or cuda
   micro_batch: auto              # windows per micro-batch (0: the whole batch; auto: halve on CUDA out of memory)
   precision: fp32                # fp32 (the paper's), tf32 or bf16 (autocast); see paper/PROTOCOL.md section 10
+  seeds: [0]                     # training seeds: each model trained, evaluated and planned once per seed (0 first:
+                                 # the run the tables and figures show); config/seeds.yaml: three (PROTOCOL 22)
 
 eval:
   windows: 2048                  # held-out windows from test episodes, the same for every model; paper: 16,384

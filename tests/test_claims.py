@@ -18,6 +18,7 @@ from conftest import profile
 from flowmo import paper_values as P
 from flowmo.config import REPO_ROOT
 from flowmo.figures.claims import QUANTITIES, claims, write_claims
+from flowmo.figures.common import FigureError
 from flowmo.io import write_csv
 from flowmo.names import LABELS, METHODS, MODELS
 
@@ -142,7 +143,7 @@ def test_the_papers_own_numbers_reproduce_every_claim(paper_run):
     assert len([c for c in got if c.startswith("flow_sensitive_")]) == len(METHODS), "'consistently': per method"
     bad = {k: (r["verdict"], r["values"]) for k, r in got.items() if r["verdict"] != "reproduced"}
     assert not bad, bad
-    assert lines.splitlines()[0].startswith("Claims (profile: paper): ") and "reproduced, of" in lines
+    assert lines.splitlines()[0].startswith("Claims (profile: paper; 1 training seed): ") and "reproduced, of" in lines
     assert "not comparable" not in lines
 
 
@@ -256,7 +257,8 @@ def test_value_claims_reproduced_contradicted_inconclusive_and_not_comparable(tm
     assert "not comparable at this profile" in got["lowest_pos20"]["values"]
     assert got["table1_pid_los_twin_success_pct"]["verdict"] == "reproduced", "the LOS world is the paper's"
     assert got["params_matched"]["verdict"] == "reproduced" and got["protocol_counts"]["verdict"] == "not comparable"
-    assert lines.startswith("Claims (profile: custom): ") and "values not comparable at this profile for" in lines
+    assert lines.startswith("Claims (profile: custom; 1 training seed): ")
+    assert "values not comparable at this profile for" in lines
 
 
 def test_table1_entries_and_bold_marks_flip(tmp_path):
@@ -445,3 +447,40 @@ def test_the_reports_figure_cells_are_the_episodes_own_rates(tmp_path):
     tasks = md[md.index("### Per-task success % of the learned planners (Figure 3B/C): triangle"):]
     assert tasks.splitlines()[2] == "| method | " + " | ".join(PAPER_CFG["plan"]["tasks"]) + " |"
     assert "| Oracle-Flow LOS |" not in tasks.split("### Failure %")[0], "Figure 3B/C shows the learned planners"
+
+
+def _two_seeds(root, seed1_prediction):
+    """Claims on two planted training seeds: seed 0 the paper's numbers, seed 1 with ``seed1_prediction``."""
+    first = planted(root / "seed0")
+    second = planted(root / "seed1", prediction=seed1_prediction)
+    extra = {f"seed1_{k}": v for k, v in second.items()
+             if k.startswith("prediction_") or k in ("ablation_errors", "plan_episodes")}
+    lines = write_claims(root / "claims.csv", root / "claims.md", PAPER_CFG, **first, **extra)
+    return {r["id"]: r for r in csv.DictReader(open(root / "claims.csv"))}, lines
+
+
+def test_a_second_seed_that_disagrees_widens_the_intervals_and_unsettles_the_claim(tmp_path, paper_run):
+    """Two training seeds: every interval resamples the seeds, then the episodes within a seed. A second seed
+    like the first keeps FlowMo-WM's lead reproduced; one whose FlowMo-WM is as far above the closest model as
+    the first is below it widens the interval and leaves the lead inconclusive."""
+    def width(row):
+        return float(row["effect_hi"]) - float(row["effect_lo"])
+
+    agree, lines = _two_seeds(tmp_path / "agree", None)
+    assert lines.startswith("Claims (profile: paper; 2 training seeds): ")
+    assert "2 training seeds (0, 1)" in (tmp_path / "agree" / "claims.md").read_text()
+    worse = copy.deepcopy(PREDICTION)
+    worse["flowmo"]["pos@60"] = 2 * PREDICTION["rssm"]["pos@60"] - PREDICTION["flowmo"]["pos@60"]
+    disagree, _ = _two_seeds(tmp_path / "disagree", worse)
+    one = paper_run[0]
+    assert one["lowest_pos60"]["verdict"] == agree["lowest_pos60"]["verdict"] == "reproduced"
+    assert width(agree["lowest_pos60"]) < 1.5 * width(one["lowest_pos60"])
+    assert width(disagree["lowest_pos60"]) > 5 * width(agree["lowest_pos60"]), "the seeds' spread widens it"
+    assert disagree["lowest_pos60"]["verdict"] == "inconclusive"
+    assert disagree["lowest_pos20"]["verdict"] == "reproduced", "the seeds agree at h = 20"
+    inputs = planted(tmp_path / "lacking")
+    with pytest.raises(FigureError, match="training seed 1 has no ablation_errors, plan_episodes"):
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs,
+                     seed1_prediction_flowmo=inputs["prediction_flowmo"])
+    with pytest.raises(FigureError, match="unknown input 'seed1_probes'"):
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs, seed1_probes=inputs["probes"])

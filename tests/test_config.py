@@ -73,7 +73,7 @@ def test_job_config_holds_exactly_what_the_stage_reads(cfg):
         job_config(cfg, "train", model="mpc")
     for name, st in STAGES.items():  # every stage's paths exist in the default config
         ids = {k: {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach",
-                   "flow": "none"}[k] for k in st.ids}
+                   "flow": "none", "train_seed": 1}[k] for k in st.ids}
         job_config(cfg, name, **ids)
 
 
@@ -85,7 +85,8 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
 
     other = copy.deepcopy(cfg)
     other["render"]["hull_scale"] = 2.5
-    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none"}
+    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
+           "train_seed": 0}
     changed = {name for name, st in STAGES.items()
                if job_config(cfg, name, **{k: ids[k] for k in st.ids})
                != job_config(other, name, **{k: ids[k] for k in st.ids})}
@@ -94,6 +95,31 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
         wrong = copy.deepcopy(cfg)
         wrong["render"]["hull_scale"] = bad
         with pytest.raises(ConfigError, match="hull_scale"):
+            validate(wrong)
+
+
+def test_training_seeds_decide_which_jobs_exist_and_no_jobs_config(cfg):
+    """``train.seeds`` adds jobs (one training per model and seed) but is in no job's config, so a run's seed-0
+    jobs are the same jobs with one seed or three; the seeds must hold seed 0, once each."""
+    from flowmo.stages import STAGES, StageError, job_config
+
+    three = copy.deepcopy(cfg)
+    three["train"]["seeds"] = [0, 1, 2]
+    validate(three)
+    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none"}
+    for name, st in STAGES.items():
+        one = job_config(cfg, name, **{k: ids[k] for k in st.ids if k in ids})
+        assert one == job_config(three, name, **{k: ids[k] for k in st.ids if k in ids}), name
+        assert "seeds" not in one.get("train", {}), name
+    assert job_config(cfg, "train", model="flowmo", train_seed=2) == job_config(cfg, "train", model="flowmo")
+    for bad in (-1, True, "1"):
+        with pytest.raises(StageError, match="train_seed"):
+            job_config(cfg, "train", model="flowmo", train_seed=bad)
+    for seeds, match in (([1, 2], "lacks seed 0"), ([0, 0], "non-unique|unique"), ([], "too short|non-empty"),
+                         ([0, -1], "minimum|less than")):
+        wrong = copy.deepcopy(cfg)
+        wrong["train"]["seeds"] = seeds
+        with pytest.raises(ConfigError, match=match):
             validate(wrong)
 
 

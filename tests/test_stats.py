@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flowmo.stats import wilson
+from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval, seed_draws, two_level, wilson
 
 
 def test_wilson_interval_matches_its_closed_form_values():
@@ -79,3 +79,45 @@ def test_family_effect_test_is_exact_under_its_null_and_finds_a_family_effect():
     real = np.where(FAMILY < 5, 0.9, 0.3)
     found = [family_effect_test(x, FAMILY, TASK, 400, rng)["p"] < 0.05 for x in _outcomes(real, 50, rng)]
     assert np.mean(found) >= 0.9, np.mean(found)
+
+
+# ---- training seeds: the two-level bootstrap ------------------------------------------------------------------
+
+def _seed_means(shifts, n_boot=2000):
+    """A mean error over 96 episodes of 5 windows, for training seeds whose errors differ by ``shifts``: its
+    two-level (point, 95 % interval)."""
+    rng = np.random.default_rng(7)
+    episodes = np.repeat(np.arange(96), 5)
+    points, boots = [], []
+    for s, shift in enumerate(shifts):
+        x = 1.0 + shift + 0.2 * rng.standard_normal(len(episodes))
+        draws, inv = episode_resamples(episodes, n_boot, 2026, ("test", "seed", s))
+        points.append(x.mean())
+        boots.append(boot_episode_mean(x, draws, inv))
+    counts = seed_draws(len(shifts), n_boot, 2026, "test") if len(shifts) > 1 else None
+    point, boot = two_level(points, boots, counts)
+    return point, np.subtract(*percentile_interval(boot)[::-1])
+
+
+def test_two_level_bootstrap_is_the_episode_bootstrap_for_one_seed_and_widens_when_seeds_disagree():
+    rng = np.random.default_rng(0)
+    boot = rng.standard_normal(50)
+    point, same = two_level([0.3], [boot], None)
+    assert point == 0.3 and np.array_equal(same, boot), "one seed: its own replicates, unchanged"
+    _, one = _seed_means([0.0])
+    _, agree = _seed_means([0.0, 0.0, 0.0])
+    point, disagree = _seed_means([-0.15, 0.0, 0.15])
+    assert point == pytest.approx(1.0, abs=0.03)
+    # seeds that agree: about one seed's width (the outer level's spread of noisy seed means re-counts some of the
+    # episodes' noise: conservative, never narrower than the data allow); seeds that disagree widen it far beyond
+    # what the episodes alone say
+    assert 0.5 * one < agree < 1.5 * one
+    assert disagree > 5 * agree
+    counts = seed_draws(3, 1000, 2026, "test")
+    assert np.all(counts.sum(axis=1) == 3) and len(np.unique(counts, axis=0)) > 5, "seeds drawn with replacement"
+    with pytest.raises(ValueError, match="seed draws"):
+        two_level([0.1, 0.2], [boot, boot], None)
+    nan = boot.copy()
+    nan[0] = np.nan  # a replicate with no value in a seed that resample did not draw is no NaN
+    _, b = two_level([0.1, 0.2], [nan, boot], np.tile([0.0, 2.0], (50, 1)))
+    assert np.isfinite(b).all() and np.array_equal(b, boot)

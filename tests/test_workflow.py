@@ -16,8 +16,8 @@ from flowmo.models import MODELS
 
 def test_all_runs_on_the_test_profile(workdir):
     out = (workdir / "run.out").read_text()
-    assert "Claims (profile: test): " in out and "Table 1 entries and bold marks (profile: test): " in out, \
-        "a successful run prints the claims check's summary lines"
+    for title in ("Claims", "Table 1 entries and bold marks"):
+        assert f"{title} (profile: test; 1 training seed): " in out, "a successful run prints the claims' summary lines"
     if not shutil.which("latexmk"):
         assert "latexmk is not installed: `all` skips the paper PDF" in out
     else:  # with TeX Live, `all` builds the paper too (tests/test_paper.py reads it)
@@ -157,7 +157,7 @@ def test_tables_figures_numbers_and_claims(workdir):
     numbers = (workdir / "paper" / "generated" / "numbers.tex").read_text()
     assert "\\newcommand{\\PosTwentyFlowmo}" in numbers and "\\newcommand{\\PlanFlowmoSuccesses}" in numbers
     claims = (workdir / "results" / "claims.md").read_text()
-    assert claims.startswith("# Claims (profile: test): ") and "## Table 1, entry by entry" in claims
+    assert claims.startswith("# Claims (profile: test; 1 training seed): ") and "## Table 1, entry by entry" in claims
     rows = list(csv.DictReader(open(workdir / "results" / "claims.csv")))
     assert len(rows) == len(claims_catalogue()) and {r["verdict"] for r in rows} <= set(VERDICTS)
     assert next(r for r in rows if r["id"] == "params_matched")["verdict"] == "reproduced", "the paper's models"

@@ -103,7 +103,11 @@ def parser() -> argparse.ArgumentParser:
         p = sub.add_parser(stage.replace("_", "-"), help=st.help)
         p.set_defaults(stage=stage, run_config=None, configfile=[], threads=None)
         for key in st.ids:
-            p.add_argument(f"--{key}", required=True, choices=IDENTITIES[key])
+            if IDENTITIES[key] is None:  # the training seed: an integer, 0 where not given
+                p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=int, default=0, metavar="N",
+                               help="training seed, one of train.seeds (default 0)")
+            else:
+                p.add_argument(f"--{key}", required=True, choices=IDENTITIES[key])
         p.add_argument("paths", nargs="*", help="input files given by position (where the stage takes a list)")
         p.add_argument("--in", dest="inputs", action="append", default=[], metavar="KEY=PATH", help="an input")
         p.add_argument("--out", dest="outputs", action="append", default=[], metavar="KEY=PATH", help="an output")

@@ -128,7 +128,8 @@ def _walk_ranges(node, path):
 
 def _check_semantics(cfg: dict) -> None:
     """What JSON schema cannot say: ranges are ordered, proportions have a positive sum, the checkpoint
-    interval is a multiple of the logging interval, and every method's planner is consistent."""
+    interval is a multiple of the logging interval, the training seeds hold seed 0, and every method's planner is
+    consistent."""
     from flowmo.stages import planner_for
 
     for path, (lo, hi) in _walk_ranges(cfg["sim"], ["sim"]):
@@ -141,6 +142,9 @@ def _check_semantics(cfg: dict) -> None:
     if tc["checkpoint_every"] % tc["log_every"]:
         raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "
                           f"train.log_every ({tc['log_every']})")
+    if 0 not in tc["seeds"]:
+        raise ConfigError(f"config key train.seeds: {tc['seeds']} lacks seed 0, whose run the tables and figures "
+                          f"show (list it first, e.g. [0, {', '.join(map(str, tc['seeds']))}])")
     for method in [None, *sorted(cfg["plan"]["overrides"])]:
         where = f"plan.overrides.{method}" if method else "plan.planner"
         settings = planner_for(cfg, method)

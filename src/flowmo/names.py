@@ -50,6 +50,22 @@ FLOW_LABELS = {
     "shear": "Shear", "turbulent_patch": "Turbulent patch", "random_fourier": "Random Fourier",
 }
 
+#: Where a training seed's results live (``train.seeds``): seed 0's models, evaluation and learned planning cells
+#: under ``results/``, seed s's under ``results/seeds/s/``, in the same layout below it. The workflow's
+#: ``{seed_dir}`` wildcard takes these folders (``SEED_DIR_PATTERN``).
+SEED_DIR_PATTERN = r"results|results/seeds/[1-9][0-9]*"
+
+
+def seed_dir(train_seed: int) -> str:
+    """The results folder of training seed ``train_seed``."""
+    return "results" if int(train_seed) == 0 else f"results/seeds/{int(train_seed)}"
+
+
+def seed_of(folder: str) -> int:
+    """The training seed whose results folder is ``folder`` (``seed_dir``'s inverse)."""
+    return 0 if folder == "results" else int(folder.removeprefix("results/seeds/"))
+
+
 #: The targets of the frozen linear probes (``flowmo.probes``): the paper's three (its representation analysis
 #: and probe table), then the flow family, a diagnostic of what the context holds of the flow.
 PAPER_PROBE_TARGETS = ("momentum", "local_flow", "drift")

@@ -22,6 +22,11 @@ leave-one-out cross-validation over ``eval.probe_alphas``; R^2 averaged
 uniformly over a target's components.  Its 95 % interval: the fitted probe's
 score-set R^2 under ``eval.bootstrap`` resamples of the score episodes (the
 same resamples for every model, feature set and target).
+
+With several training seeds (``train.seeds``) each seed's model is probed on
+its own, and a row is their two-level bootstrap (``flowmo.stats.two_level``):
+R^2 the mean over the seeds, its interval from resampling seeds, then score
+episodes within a seed.
 """
 
 from __future__ import annotations
@@ -38,7 +43,8 @@ from sklearn.preprocessing import StandardScaler
 from flowmo.evaluate import EvaluationError, encode_all, eval_model, eval_setup
 from flowmo.io import write_csv
 from flowmo.names import FLOW_FAMILIES, PROBE_TARGETS
-from flowmo.stats import boot_r2, episode_draws, percentile_interval
+from flowmo.seeding import for_train_seed
+from flowmo.stats import boot_r2, episode_draws, percentile_interval, seed_draws, two_level
 
 
 def probe_targets(ds, windows: np.ndarray) -> dict[str, np.ndarray]:
@@ -79,9 +85,23 @@ def fit_probe(x_fit, y_fit, x_score, alphas) -> np.ndarray:
 COLUMNS = ("model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score")
 
 
+def seed_files(model_files: dict) -> dict[str, dict[int, str]]:
+    """{model: {training seed: file}} from ``run_probes``' keywords: ``name`` for seed 0, ``name/s`` for seed s."""
+    out: dict[str, dict[int, str]] = {}
+    for key, path in model_files.items():
+        name, _, seed = key.partition("/")
+        if seed and not (seed.isdigit() and int(seed) > 0):
+            raise EvaluationError(f"probes: model file key {key!r} is not NAME or NAME/SEED (a positive integer)")
+        out.setdefault(name, {})[int(seed or 0)] = path
+    for name, files in out.items():
+        if 0 not in files:
+            raise EvaluationError(f"probes: {name} has files of training seeds {sorted(files)} but not of seed 0")
+    return {name: dict(sorted(files.items())) for name, files in out.items()}
+
+
 def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
-    """Probe every model of ``model_files`` (name=file) on the test split ``data``: CSV ``table``
-    (model, features, target, r2, lo, hi, n_fit, n_score)."""
+    """Probe every model of ``model_files`` (name=file; name/s=file for training seed s) on the test split
+    ``data``: CSV ``table`` (model, features, target, r2, lo, hi, n_fit, n_score)."""
     ds, batcher, windows = eval_setup(cfg, data)
     fit = windows[:, 0] % 2 == 0
     if fit.all() or not fit.any():
@@ -89,27 +109,36 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
     lo, hi, n = cfg["eval"]["probe_alphas"]
     alphas = np.logspace(lo, hi, int(n))
     targets = probe_targets(ds, windows)
-    draws = episode_draws(windows[~fit, 0], int(cfg["eval"]["bootstrap"]), cfg["seed"], "probes")
+    n_boot = int(cfg["eval"]["bootstrap"])
     rows = []
-    for name, path in model_files.items():
-        net = eval_model(cfg, name, path, batcher)
-        state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]), stage=f"probes of {name}")[0]
-        for fname, x in features(name, state).items():
-            for tname in PROBE_TARGETS:
-                y = targets[tname].reshape(len(windows), -1)
-                if tname == "flow_family":
-                    y = y[:, informative_columns(y, fit)]
-                    if y.shape[1] == 0:
-                        log(f"{name} {fname:6s} -> {tname:10s} skipped: no family varies in both halves")
-                        continue
-                y_hat = fit_probe(x[fit], y[fit], x[~fit], alphas)
-                r2 = r2_score(y[~fit], y_hat, multioutput="uniform_average")
-                boot = boot_r2(y[~fit], y_hat, draws)
-                if not np.isfinite(boot).all():  # resamples in which no column varies carry no R^2
-                    boot = boot[np.isfinite(boot)]
-                lo, hi = percentile_interval(boot)
-                rows.append([name, fname, tname, f"{r2:.6f}", f"{lo:.6f}", f"{hi:.6f}", int(fit.sum()),
-                             int((~fit).sum())])
-                log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f} [{lo:+.3f}, {hi:+.3f}]")
+    for name, files in seed_files(model_files).items():
+        seeds = list(files)
+        counts = seed_draws(len(seeds), n_boot, cfg["seed"], "probes") if len(seeds) > 1 else None
+        scored: dict = {}  # (features, target) -> ([R^2 per seed], [replicates per seed])
+        for train_seed, path in files.items():
+            draws = episode_draws(windows[~fit, 0], n_boot, cfg["seed"], for_train_seed(train_seed, "probes"))
+            net = eval_model(cfg, name, path, batcher)
+            state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]), stage=f"probes of {name}")[0]
+            for fname, x in features(name, state).items():
+                for tname in PROBE_TARGETS:
+                    y = targets[tname].reshape(len(windows), -1)
+                    if tname == "flow_family":
+                        y = y[:, informative_columns(y, fit)]
+                        if y.shape[1] == 0:
+                            log(f"{name} {fname:6s} -> {tname:10s} skipped: no family varies in both halves")
+                            continue
+                    y_hat = fit_probe(x[fit], y[fit], x[~fit], alphas)
+                    got = scored.setdefault((fname, tname), ([], []))
+                    got[0].append(r2_score(y[~fit], y_hat, multioutput="uniform_average"))
+                    got[1].append(boot_r2(y[~fit], y_hat, draws))
+        for (fname, tname), (points, boots) in scored.items():
+            r2, boot = two_level(points, boots, counts)
+            if not np.isfinite(boot).all():  # resamples in which no column varies carry no R^2
+                boot = boot[np.isfinite(boot)]
+            lo, hi = percentile_interval(boot)
+            rows.append([name, fname, tname, f"{r2:.6f}", f"{lo:.6f}", f"{hi:.6f}", int(fit.sum()),
+                         int((~fit).sum())])
+            over = f" over training seeds {seeds}" if len(seeds) > 1 else ""
+            log(f"{name} {fname:6s} -> {tname:10s} R^2 {r2:+.3f} [{lo:+.3f}, {hi:+.3f}]{over}")
     write_csv(table, COLUMNS, rows)
     return Path(table)

@@ -39,3 +39,10 @@ def rng_for(master: int, *identity) -> np.random.Generator:
 def int_seed_for(master: int, *identity) -> int:
     """A 63-bit integer seed (for torch and other libraries) for ``identity``."""
     return int(seed_sequence(master, *identity).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def for_train_seed(train_seed: int, *identity) -> tuple:
+    """``identity`` under training seed ``train_seed`` (``train.seeds``): unchanged for seed 0, so that a one-seed
+    run is the artifact's single run bit for bit, else with ``("train-seed", train_seed)`` appended. A training
+    seed changes a training's own generators (initialization, batch order, training noise) and nothing else."""
+    return identity if int(train_seed) == 0 else (*identity, "train-seed", int(train_seed))

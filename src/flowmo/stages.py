@@ -18,9 +18,13 @@ from dataclasses import dataclass
 from flowmo.errors import FlowmoError
 from flowmo.names import BOATS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
 
-#: The choices of each identity a stage can take (its wildcards).
+#: The choices of each identity a stage can take (its wildcards). ``train_seed`` is one of ``train.seeds``: any
+#: non-negative integer, 0 where not given.
 IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS, "boat": BOATS, "task": TASKS,
-              "flow": FLOW_FAMILIES}
+              "flow": FLOW_FAMILIES, "train_seed": None}
+#: Config paths that say which jobs a run has, not what any job computes: no job's config holds them, so adding a
+#: training seed reruns nothing of the others.
+RUN_KEYS = ("train.seeds",)
 
 ARCHITECTURE = ("models.encoder_channels", "models.head_hidden", "models.{model}")
 TRAINING = ("seed", "render", "windows", *ARCHITECTURE, "train")
@@ -49,8 +53,8 @@ class Stage:
 STAGES = {
     "generate_dataset": Stage("flowmo.data:generate_dataset", "simulate one split's episodes into a dataset",
                               ("seed", "sim", "data"), ids=("split",), torch=True),
-    "train": Stage("flowmo.train:train", "train one world model on the training split", TRAINING, ("model",),
-                   torch=True, device=True),
+    "train": Stage("flowmo.train:train", "train one world model on the training split (one training seed)",
+                   TRAINING, ("model", "train_seed"), torch=True, device=True),
     "count_params": Stage("flowmo.models:write_param_table", "the four models' parameter counts against the "
                           "paper's", ("models",), torch=True),
     "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
@@ -109,7 +113,11 @@ def identities(stage: str, given: dict) -> dict:
     ids = dict(st.fixed)
     for key in st.ids:
         value = given.get(key)
-        if value not in IDENTITIES[key]:
+        if key == "train_seed":
+            value = 0 if value is None else value
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise StageError(f"{stage}: train_seed {value!r} is not a non-negative integer")
+        elif value not in IDENTITIES[key]:
             raise StageError(f"{stage}: {key} {value!r} is not one of {IDENTITIES[key]}")
         ids[key] = value
     return ids
@@ -139,6 +147,12 @@ def job_config(cfg: dict, stage: str, **given) -> dict:
             node = node[k]
             dst = dst.setdefault(k, {})
         dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else node[keys[-1]]
+    for path in RUN_KEYS:
+        *parents, last = path.split(".")
+        node = out
+        for k in parents:
+            node = node.get(k, {})
+        node.pop(last, None)
     return _sorted(out)
 
 

@@ -10,6 +10,8 @@
 * ``boot_episode_mean``: a mean under episode resamples from per-episode sums (the prediction metrics).
 * ``boot_r2``: a coefficient of determination under those resamples, all at once
   as matrix products.
+* ``seed_draws`` and ``two_level``: the two-level bootstrap of a run with several training seeds (seeds, then
+  episodes within a seed), from each seed's own episode resamples.
 * ``mcnemar``: the exact McNemar test of two success indicators on the same episodes.
 * ``family_variance``: the between-family variance of success rates with the binomial noise taken out, for
   many outcome vectors at once; ``family_effect_test`` and ``boat_dispersion_test``: permutation tests of a
@@ -76,6 +78,35 @@ def stratified_draws(strata, n_boot: int, seed: int, name) -> np.ndarray:
         picks = idx[rng.integers(0, len(idx), size=(int(n_boot), len(idx)))]
         np.add.at(out, (np.broadcast_to(rows, picks.shape), picks), 1.0)
     return out
+
+
+def seed_draws(n_seeds: int, n_boot: int, seed: int, name) -> np.ndarray:
+    """(n_boot, S) draw counts of the S training seeds, with replacement: the outer level of ``two_level``.
+    One matrix serves every statistic of a run, so the seed level is paired too."""
+    rng = rng_for(seed, "bootstrap", "seeds", *((name,) if isinstance(name, str) else name))
+    return rng.multinomial(int(n_seeds), np.full(int(n_seeds), 1.0 / int(n_seeds)), size=int(n_boot)).astype(
+        np.float64)
+
+
+def two_level(points, boots, counts: np.ndarray | None) -> tuple[float, np.ndarray]:
+    """(point, replicates) of a statistic over S training seeds: its mean over the seeds, and under each
+    two-level resample the mean over the drawn seeds (``counts`` (B, S): ``seed_draws``) of each drawn seed's
+    replicate under its own episode resample (``boots``: S arrays (B,), each seed's bootstrap over episodes,
+    drawn independently of the other seeds'). A seed drawn twice in one resample counts its one episode
+    resample twice: the outer level resamples seeds, the inner one episodes within a seed. With one seed
+    (``counts`` None) it is that seed's own point and replicates, unchanged: a one-seed run's intervals are
+    the episode bootstrap's."""
+    if counts is None or len(points) == 1:
+        if len(points) != 1:
+            raise ValueError(f"{len(points)} seeds' statistics need the seed draws")
+        return float(points[0]), np.asarray(boots[0], dtype=np.float64)
+    b = np.stack([np.asarray(x, dtype=np.float64) for x in boots], axis=1)  # (B, S)
+    if b.shape != counts.shape:
+        raise ValueError(f"replicates of shape {b.shape} do not match the seed draws' {counts.shape}")
+    with np.errstate(invalid="ignore"):
+        # a replicate that is NaN in a seed the resample did not draw does not make the resample NaN
+        combined = np.where(counts > 0, b, 0.0) * counts
+    return float(np.mean(points)), combined.sum(axis=1) / counts.sum(axis=1)
 
 
 def percentile_interval(boot: np.ndarray, level: float = 0.95):

@@ -11,7 +11,11 @@ coordinates, mean over the batch):
 with p the normalized position, r = (cos psi, sin psi), y = (p, r),
 lambda_p = 1, lambda_theta = 2, w_current = 1, w_delta = 0.5.  AdamW;
 the same sampler, budget and split for all four models: the batch of step k
-depends only on (seed, k), never on the model.
+depends only on (seed, training seed, k), never on the model.  A training
+seed (``train.seeds``) changes the initialization, the batch order and the
+training noise; the data, the window pool and everything after training
+(evaluation windows, planning episodes, the planner's sampling) are common to
+every seed (``flowmo.seeding.for_train_seed``).
 
 A run checkpoints every ``checkpoint_every`` steps (model, optimizer, torch
 RNG state, metrics so far) under a name derived from its configuration; a run
@@ -42,7 +46,7 @@ from flowmo.io import atomic_write_bytes, write_csv
 from flowmo.memory import auto_micro_batch, is_oom
 from flowmo.models import MODELS, build, model_section, n_params
 from flowmo.render import hull_scale_for
-from flowmo.seeding import int_seed_for, rng_for
+from flowmo.seeding import for_train_seed, int_seed_for, rng_for
 from flowmo.sim import WORKSPACE
 from flowmo.windows import HISTORY, WindowBatcher, draw_pool, window_index
 
@@ -60,16 +64,17 @@ class CheckpointError(FlowmoError, RuntimeError):
     """A checkpoint or model file that is corrupt or does not match what was asked for."""
 
 
-def fingerprint(name: str, cfg: dict, data_manifest: dict) -> str:
-    """Identity of a training run: model, its architecture, windows, training settings, seed and data."""
+def fingerprint(name: str, cfg: dict, data_manifest: dict, train_seed: int = 0) -> str:
+    """Identity of a training run: model, its architecture, windows, training settings, seeds and data."""
     ident = {
         "model": name,
         "arch": model_section(cfg, name),
         "windows": cfg["windows"],
-        "train": {k: v for k, v in cfg["train"].items() if k not in ("device", "log_every", "micro_batch")},
+        "train": {k: v for k, v in cfg["train"].items() if k not in ("device", "log_every", "micro_batch", "seeds")},
         "seed": cfg["seed"],
         "render": cfg["render"],
         "data": {k: v["sha256"] for k, v in sorted(data_manifest["columns"].items())},
+        **({"train_seed": int(train_seed)} if train_seed else {}),
     }
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()
 
@@ -116,17 +121,18 @@ def lr_at(step: int, tc: dict) -> float:
 
 
 @functools.lru_cache(maxsize=2)
-def _epoch_permutation(seed: int, epoch: int, n: int) -> np.ndarray:
-    return rng_for(seed, "train-sampler", epoch).permutation(n)
+def _epoch_permutation(seed: int, epoch: int, n: int, train_seed: int = 0) -> np.ndarray:
+    return rng_for(seed, *for_train_seed(train_seed, "train-sampler", epoch)).permutation(n)
 
 
-def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int) -> np.ndarray:
-    """The windows of training step ``step``: consecutive slices of per-epoch permutations of the pool."""
+def batch_windows(pool: np.ndarray, step: int, batch: int, seed: int, train_seed: int = 0) -> np.ndarray:
+    """The windows of training step ``step``: consecutive slices of per-epoch permutations of the pool (under
+    training seed ``train_seed``)."""
     pos = step * batch + np.arange(batch)
     epoch, within = pos // len(pool), pos % len(pool)
     out = np.empty((batch, 2), dtype=np.int64)
     for e in np.unique(epoch):  # at most two epochs meet in one batch
-        perm = _epoch_permutation(seed, int(e), len(pool))
+        perm = _epoch_permutation(seed, int(e), len(pool), train_seed)
         sel = epoch == e
         out[sel] = pool[perm[within[sel]]]
     return out
@@ -297,8 +303,10 @@ def load_model(path, expect_model: str, cfg: dict, device="cpu"):
     return model.to(device).eval(), obj
 
 
-def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print, every=0, on_step=None) -> dict:
-    """Train ``model`` on the training dataset ``data``; write ``model_file`` and its ``metrics`` CSV atomically.
+def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print, every=0, on_step=None,
+          train_seed: int = 0) -> dict:
+    """Train ``model`` under training seed ``train_seed`` (one of ``train.seeds``) on the training dataset
+    ``data``; write ``model_file`` and its ``metrics`` CSV atomically.
 
     Resume checkpoints go to the folder ``checkpoints``. ``on_step(done, net)``, if given, is called after
     every ``every``-th step and the last (``benchmarks/learning_curves.py`` scores held-out windows there);
@@ -310,18 +318,20 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     tc, horizon = cfg["train"], int(cfg["windows"]["horizon"])
     ds = load_dataset(data, expect={"split": "train"})
     device = resolve_device(tc["device"], "train.device")
-    fp = fingerprint(name, cfg, ds.manifest)
+    fp = fingerprint(name, cfg, ds.manifest, train_seed)
     windows = window_index(ds.n_episodes, ds.steps, horizon)
     pool = draw_pool(windows, int(tc["pool"]), cfg["seed"], "train")
     log(f"{name}: {len(windows)} valid training windows ({len(windows) // ds.n_episodes} per episode), "
         f"pool of {len(pool)}; {tc['steps']} steps of batch {tc['batch']} on {device}, "
         f"{torch.get_num_threads()} torch threads")
 
-    torch.manual_seed(int_seed_for(cfg["seed"], "init", name))
+    if train_seed:
+        log(f"{name}: training seed {train_seed}")
+    torch.manual_seed(int_seed_for(cfg["seed"], *for_train_seed(train_seed, "init", name)))
     net = build(name, model_section(cfg, name)).to(device)
     log(f"{name}: {n_params(net):,} parameters")
     opt = torch.optim.AdamW(net.parameters(), lr=tc["lr"], weight_decay=tc["weight_decay"])
-    torch.manual_seed(int_seed_for(cfg["seed"], "train-noise", name))
+    torch.manual_seed(int_seed_for(cfg["seed"], *for_train_seed(train_seed, "train-noise", name)))
     ckpt_path = Path(checkpoints) / f"{name}-{fp[:16]}.pt"
     start, rows = 0, []
     if ckpt_path.exists():
@@ -353,7 +363,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
             group["lr"] = lr_at(step, tc)
         with precision():
             (loss, terms, aux), micro = fitting_step(net, opt, batcher, batch_windows(pool, step, tc["batch"],
-                                                                                      cfg["seed"]),
+                                                                                      cfg["seed"], train_seed),
                                                      tc, name, step, micro, log)
         for k, v in (("loss", loss), *terms.items(), ("kl", aux.get("kl_raw", torch.zeros(())))):
             acc[k] += float(v.detach())
@@ -380,6 +390,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     bar.close()
     net.eval()
     _save({"format": MODEL_FORMAT, "version": VERSION, "model": name, **made_with(cfg, name), "fingerprint": fp,
+           **({"train_seed": int(train_seed)} if train_seed else {}),
            "step": int(tc["steps"]), "n_params": n_params(net), "trained_on": describe_device(device),
            "model_state": {k: v.detach().cpu() for k, v in net.state_dict().items()}}, Path(model_file))
     write_csv(metrics, METRIC_FIELDS, [[r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]] for r in rows])

@@ -4,7 +4,8 @@ import os
 import sys
 
 from flowmo.config import RUN_CONFIG_VARIABLE, validate as validate_config, write_run_config
-from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SPLITS, TASKS
+from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SEED_DIR_PATTERN, SPLITS, TASKS
+from flowmo.names import seed_dir, seed_of
 from flowmo.stages import STAGES, job_config
 
 # The config is validated once, here (the schema and what it cannot say), and written as this run's config
@@ -24,6 +25,19 @@ wildcard_constraints:
     boat="|".join(BOATS),
     task="|".join(TASKS),
     flow="|".join(FLOW_FAMILIES),
+    seed_dir=SEED_DIR_PATTERN,
+
+
+# ---- training seeds -------------------------------------------------------------
+# Each training seed of train.seeds has its own models, evaluation and learned planning cells: seed 0's under
+# results/, seed s's under results/seeds/s/ (the {seed_dir} wildcard), in the same layout below it.
+SEED_DIRS = [seed_dir(s) for s in config["train"]["seeds"]]
+EXTRA_SEEDS = [s for s in config["train"]["seeds"] if s != 0]
+
+
+def train_seed(wildcards):
+    """The training seed of a job's {seed_dir}."""
+    return seed_of(wildcards.seed_dir)
 
 
 def job(stage):

@@ -4,15 +4,15 @@
 
 rule evaluate:
     input:
-        model="results/models/{model}.pt",
+        model="{seed_dir}/models/{model}.pt",
         data="results/data/test",
     output:
-        prediction="results/eval/prediction/{model}.csv",
-        errors="results/eval/errors/{model}.npz",
+        prediction="{seed_dir}/eval/prediction/{model}.csv",
+        errors="{seed_dir}/eval/errors/{model}.npz",
     log:
-        "results/logs/evaluate/{model}.log",
+        "{seed_dir}/logs/evaluate/{model}.log",
     benchmark:
-        "results/benchmarks/evaluate/{model}.tsv"
+        "{seed_dir}/benchmarks/evaluate/{model}.tsv"
     conda:
         CONDA_ENV
     threads: 2
@@ -43,15 +43,15 @@ rule gather_prediction:
 
 rule ablation:
     input:
-        model="results/models/flowmo.pt",
+        model="{seed_dir}/models/flowmo.pt",
         data="results/data/test",
     output:
-        table="results/eval/ablation.csv",
-        errors="results/eval/errors/ablation.npz",
+        table="{seed_dir}/eval/ablation.csv",
+        errors="{seed_dir}/eval/errors/ablation.npz",
     log:
-        "results/logs/ablation.log",
+        "{seed_dir}/logs/ablation.log",
     benchmark:
-        "results/benchmarks/ablation.tsv"
+        "{seed_dir}/benchmarks/ablation.tsv"
     conda:
         CONDA_ENV
     threads: 2
@@ -64,12 +64,14 @@ rule ablation:
         "--out errors={output.errors} --threads {threads} > {log} 2>&1"
 
 
+# Seed 0's models (the tables' and the paper's); the probes take every seed's, keyed name or name/seed.
 MODEL_FILES = {m: f"results/models/{m}.pt" for m in MODELS}
+PROBE_MODELS = {**MODEL_FILES, **{f"{m}/{s}": f"{seed_dir(s)}/models/{m}.pt" for s in EXTRA_SEEDS for m in MODELS}}
 
 
 rule probes:
     input:
-        **MODEL_FILES,
+        **{key.replace("/", "_seed"): path for key, path in PROBE_MODELS.items()},
         data="results/data/test",
     output:
         "results/eval/probes.csv",
@@ -84,6 +86,6 @@ rule probes:
         gpu=1,
     params:
         cfg=job("probes"),
-        models=in_args(MODEL_FILES),
+        models=in_args(PROBE_MODELS),
     shell:
         "flowmo probes {params.models} --in data={input.data} --out table={output} --threads {threads} " "> {log} 2>&1"

@@ -1,17 +1,18 @@
 # The downstream planning grid (paper: "Vehicles and tasks", planning paragraph of "Training and
-# Evaluation", "Planning results"): one job per (method, boat, task, flow family) cell, then the summary.
+# Evaluation", "Planning results"): one job per (method, boat, task, flow family) cell, then the summary. A
+# learned cell runs once per training seed (its {seed_dir}); a LOS cell, which no training touches, once.
 
 
 rule plan_cell_learned:
     input:
-        model="results/models/{method}.pt",
+        model="{seed_dir}/models/{method}.pt",
     output:
-        csv=f"results/plan/{PLAN_CELL}.csv",
-        trajectories=f"results/plan/{PLAN_CELL}.trajectories.npz",
+        csv=f"{{seed_dir}}/plan/{PLAN_CELL}.csv",
+        trajectories=f"{{seed_dir}}/plan/{PLAN_CELL}.trajectories.npz",
     log:
-        f"results/logs/plan/{PLAN_CELL}.log",
+        f"{{seed_dir}}/logs/plan/{PLAN_CELL}.log",
     benchmark:
-        f"results/benchmarks/plan/{PLAN_CELL}.tsv"
+        f"{{seed_dir}}/benchmarks/plan/{PLAN_CELL}.tsv"
     wildcard_constraints:
         method="|".join(MODELS),
     conda:
@@ -48,16 +49,23 @@ rule plan_cell_los:
         "> {log} 2>&1"
 
 
+def seed_cells(wildcards):
+    """The grid's cells as a training seed meets them: its own learned cells, the one run of the LOS cells."""
+    return plan_cells(f"{wildcards.seed_dir}/plan/{PLAN_CELL}.csv", MODELS) + plan_cells(
+        f"results/plan/{PLAN_CELL}.csv", LOS_METHODS
+    )
+
+
 rule summarize_plan:
     input:
-        plan_cells(f"results/plan/{PLAN_CELL}.csv"),
+        seed_cells,
     output:
-        summary="results/plan/summary.csv",
-        episodes="results/plan/episodes.csv",
+        summary="{seed_dir}/plan/summary.csv",
+        episodes="{seed_dir}/plan/episodes.csv",
     log:
-        "results/logs/plan/summary.log",
+        "{seed_dir}/logs/plan/summary.log",
     benchmark:
-        "results/benchmarks/plan/summary.tsv"
+        "{seed_dir}/benchmarks/plan/summary.tsv"
     conda:
         CONDA_ENV
     shell:

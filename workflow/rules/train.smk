@@ -1,4 +1,4 @@
-# World models: one training job per model, and the parameter table
+# World models: one training job per model and training seed, and the parameter table
 # (paper: FlowMo-WM Architecture; Training and Evaluation).
 
 
@@ -6,12 +6,12 @@ rule train:
     input:
         data="results/data/train",
     output:
-        model="results/models/{model}.pt",
-        metrics="results/models/{model}.metrics.csv",
+        model="{seed_dir}/models/{model}.pt",
+        metrics="{seed_dir}/models/{model}.metrics.csv",
     log:
-        "results/logs/train/{model}.log",
+        "{seed_dir}/logs/train/{model}.log",
     benchmark:
-        "results/benchmarks/train/{model}.tsv"
+        "{seed_dir}/benchmarks/train/{model}.tsv"
     priority: 10
     conda:
         CONDA_ENV
@@ -26,10 +26,11 @@ rule train:
         gpu=1,
     params:
         cfg=job("train"),
+        train_seed=train_seed,
     shell:
-        "flowmo train --model {wildcards.model} --in data={input.data} --out model_file={output.model} "
-        "--out metrics={output.metrics} --out checkpoints=results/checkpoints --threads {threads} "
-        "> {log} 2>&1"
+        "flowmo train --model {wildcards.model} --train-seed {params.train_seed} --in data={input.data} "
+        "--out model_file={output.model} --out metrics={output.metrics} "
+        "--out checkpoints={wildcards.seed_dir}/checkpoints --threads {threads} > {log} 2>&1"
 
 
 rule count_params:

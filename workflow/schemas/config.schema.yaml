@@ -264,7 +264,7 @@ properties:
     type: object
     additionalProperties: false
     required: [steps, batch, pool, lr, warmup, decay, weight_decay, grad_clip, loss, checkpoint_every, log_every, device,
-               micro_batch, precision]
+               micro_batch, precision, seeds]
     properties:
       steps: {type: integer, minimum: 1, description: "AdamW steps"}
       batch: {type: integer, minimum: 1, description: "windows per step"}
@@ -309,6 +309,16 @@ properties:
           fp32 (the paper's), tf32 (CUDA matrix products in TensorFloat-32; no effect on CPU) or bf16 (the
           forward pass under bfloat16 autocast, weights and optimizer in fp32)
         enum: [fp32, tf32, bf16]
+      seeds:
+        description: >
+          training seeds: each model is trained once per seed, as its own cached job (seed 0 under results/, seed s
+          under results/seeds/s/), and evaluated, ablated, probed and planned with each; with two or more, every
+          interval of the claims check is a two-level bootstrap (seeds, then episodes within a seed). Seed 0 must
+          be one of them: its run is the one the tables and figures show
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        uniqueItems: true
   eval:
     type: object
     additionalProperties: false

@@ -32,7 +32,8 @@ Intervals: a paired bootstrap over test episodes for prediction and ablations (e
 the same windows: one resample serves all), the probes' own bootstrap over held-out episodes, and for planning
 a bootstrap over the shared episodes, stratified by cell and paired across methods (every method meets the
 same episodes), with exact McNemar tests for each pair the paper ranks and Wilson intervals on success rates.
-``eval.bootstrap`` resamples, seeded from the master seed.
+``eval.bootstrap`` resamples, seeded from the master seed. With several training seeds (``train.seeds``) each
+bootstrap is two-level: seeds, then episodes within a seed (``Evidence``).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from flowmo.config import REPO_ROOT, load
 from flowmo.figures.common import FigureError, read_csv
 from flowmo.io import atomic_write_text, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, METHODS, MODELS, TASKS, reported_horizon
-from flowmo.seeding import rng_for
+from flowmo.seeding import for_train_seed, rng_for
 from flowmo.stats import (
     boat_dispersion_test,
     boot_episode_mean,
@@ -58,7 +59,9 @@ from flowmo.stats import (
     family_variance,
     mcnemar,
     percentile_interval,
+    seed_draws,
     stratified_draws,
+    two_level,
     wilson,
 )
 
@@ -179,51 +182,78 @@ def gain_pct(mine: Boot, closest: Boot) -> Boot:
 # ---- the evidence: every input, read and checked once ------------------------------------------------------
 
 class Evidence:
-    """The results the claims are judged on, with the bootstrap resamples that make their intervals."""
+    """The results the claims are judged on, with the bootstrap resamples that make their intervals.
+
+    With several training seeds (``replicates``: {seed: {"errors": {model: file}, "ablation_errors": file,
+    "plan_episodes": file}} beside seed 0's files) every statistic is computed on each seed's run and combined
+    by the two-level bootstrap (``flowmo.stats.two_level``): resampled seeds, then each drawn seed's own
+    episode resample. Rates, the flow-sensitivity tests and McNemar's tests pool the seeds' episodes (cells and
+    tasks told apart by seed). With seed 0 alone every number is the one-seed run's, unchanged.
+    """
 
     def __init__(self, cfg, errors: dict, ablation_errors, probes, plan_episodes, params, train_data, test_data,
-                 flow_strength):
-        from flowmo.evaluate import CONTEXTS, read_errors
-
+                 flow_strength, replicates: dict | None = None):
         self.cfg, n_boot, seed = cfg, int(cfg["eval"]["bootstrap"]), cfg["seed"]
-        self.errors = {m: read_errors(errors[m], [m]) for m in MODELS}
-        self.context = read_errors(ablation_errors, CONTEXTS)
-        episodes = self.errors["flowmo"]["episode"]
-        for name, arrays in (*self.errors.items(), ("ablation", self.context)):
-            if not np.array_equal(arrays["episode"], episodes):
-                raise FigureError(f"per-window errors of {name} are not on the same windows as FlowMo-WM's")
-        self.horizon = self.errors["flowmo"]["flowmo/position"].shape[1]
-        self.windows = episode_resamples(episodes, n_boot, seed, ("claims", "prediction"))
+        sources = {0: {"errors": errors, "ablation_errors": ablation_errors, "plan_episodes": plan_episodes},
+                   **dict(sorted((replicates or {}).items()))}
+        self.seeds = list(sources)
+        self.runs = [self._read_run(s, src, n_boot, seed) for s, src in sources.items()]
+        self.seed_counts = seed_draws(len(self.runs), n_boot, seed, "claims") if len(self.runs) > 1 else None
+        self.horizon = self.runs[0]["errors"]["flowmo"]["flowmo/position"].shape[1]
         self.probes = {(r["model"], r["features"], r["target"]): Est(float(r["r2"]), float(r["lo"]), float(r["hi"]))
                        for r in read_csv(probes, ("model", "features", "target", "r2", "lo", "hi"))}
         self.params = {r["model"]: (int(r["params"]), int(r["paper_params"]))
                        for r in read_csv(params, ("model", "params", "paper_params"))}
         self.manifests = {s: json.loads((Path(d) / "manifest.json").read_text())
                           for s, d in (("train", train_data), ("test", test_data))}
-        self._read_plan(plan_episodes, n_boot, seed)
+        self._pool_plan()
         self._read_strength(flow_strength)
 
+    def _read_run(self, train_seed: int, src: dict, n_boot: int, seed: int) -> dict:
+        """One training seed's per-window errors, ablation errors and planning episodes, with its own resamples."""
+        from flowmo.evaluate import CONTEXTS, read_errors
+
+        where = f" (training seed {train_seed})" if train_seed else ""
+        missing = [m for m in MODELS if m not in src["errors"]]
+        if missing:
+            raise FigureError(f"no per-window errors of {missing}{where}")
+        run = {"seed": train_seed, "errors": {m: read_errors(src["errors"][m], [m]) for m in MODELS},
+               "context": read_errors(src["ablation_errors"], CONTEXTS)}
+        episodes = run["errors"]["flowmo"]["episode"]
+        for name, arrays in (*run["errors"].items(), ("ablation", run["context"])):
+            if not np.array_equal(arrays["episode"], episodes):
+                raise FigureError(f"per-window errors of {name}{where} are not on the same windows as FlowMo-WM's")
+        if train_seed and not np.array_equal(episodes, self._episodes):
+            raise FigureError(f"per-window errors{where} are not on seed 0's windows")
+        self._episodes = episodes
+        run["windows"] = episode_resamples(episodes, n_boot, seed, for_train_seed(train_seed, "claims", "prediction"))
+        run.update(self._read_plan(src["plan_episodes"], n_boot, seed, train_seed))
+        return run
+
     def _read_strength(self, path):
-        """Each grid episode's flow strength (``results/plan/flow_strength.csv``), in the grid's order per boat."""
+        """Each grid episode's flow strength (``results/plan/flow_strength.csv``), in one seed's grid order per
+        boat (every seed meets the same grid)."""
         from flowmo.plan.calibration import STRENGTH_COLUMNS
 
         got = {(r["boat"], r["task"], r["flow"], int(r["episode"])): float(r["strength"])
                for r in read_csv(path, STRENGTH_COLUMNS)}
         self.strength = {}
         for b in BOATS:
-            missing = [k for k in self.grid[b] if (b, *k) not in got]
+            keys = self.runs[0]["grid"][b]
+            missing = [k for k in keys if (b, *k) not in got]
             if missing:
                 raise FigureError(f"{path}: no flow strength for {len(missing)} {b} episodes of the grid, e.g. "
                                   f"{missing[0]}")
-            self.strength[b] = np.array([got[(b, *k)] for k in self.grid[b]])
+            self.strength[b] = np.array([got[(b, *k)] for k in keys])
 
-    def _read_plan(self, path, n_boot, seed):
+    @staticmethod
+    def _read_plan(path, n_boot, seed, train_seed=0) -> dict:
+        """One seed's planning episodes: {"plan": {(method, boat): arrays}, "grid": {boat: [(task, family,
+        episode)]}, "draws": {boat: its stratified resamples}}."""
         from flowmo.plan.cell import CSV_COLUMNS
 
         rows = read_csv(path, CSV_COLUMNS)
-        self.plan, self.draws, self.cells, self.families, self.grid = {}, {}, {}, {}, {}
-        self.family_of, self.task_of = {}, {}
-        self._flow_tests = {}
+        out = {"plan": {}, "grid": {}, "draws": {}}
         for b in BOATS:
             by_method = {}
             for r in rows:
@@ -241,32 +271,56 @@ class Evidence:
                     keys = k
                 elif k != keys:
                     raise FigureError(f"{path}: {LABELS[m]} did not meet the same {b} episodes as {LABELS[METHODS[0]]}")
-                self.plan[(m, b)] = {"success": np.array([int(r["success"]) for r in got], dtype=np.float64),
-                                     **{q: np.array([float(r[q]) for r in got])
-                                        for q in ("final_distance", "energy", "steps")}}
-            self.grid[b] = keys
-            self.cells[b] = np.array([f"{t}/{f}" for t, f, _ in keys])
-            family = self.family_of[b] = np.array([f for _, f, _ in keys])
-            self.task_of[b] = np.array([t for t, _, _ in keys])
-            present = [f for f in FLOW_FAMILIES if (family == f).any()]
-            self.families[b] = (family[:, None] == np.array(present)[None, :]).astype(np.float64)
-            self.draws[b] = stratified_draws(self.cells[b], n_boot, seed, ("claims", "plan", b))
+                out["plan"][(m, b)] = {"success": np.array([int(r["success"]) for r in got], dtype=np.float64),
+                                       **{q: np.array([float(r[q]) for r in got])
+                                          for q in ("final_distance", "energy", "steps")}}
+            out["grid"][b] = keys
+            cells = np.array([f"{t}/{f}" for t, f, _ in keys])
+            out["draws"][b] = stratified_draws(cells, n_boot, seed, for_train_seed(train_seed, "claims", "plan", b))
+        return out
+
+    def _pool_plan(self):
+        """Every seed's planning episodes one after another: ``plan``, ``grid``, ``cells``, ``family_of``,
+        ``task_of`` (a cell and a task told apart by seed where there are several)."""
+        self.plan, self.grid, self.cells, self.family_of, self.task_of = {}, {}, {}, {}, {}
+        self._flow_tests = {}
+        several = len(self.runs) > 1
+        for b in BOATS:
+            for r in self.runs[1:]:
+                if r["grid"][b] != self.runs[0]["grid"][b]:
+                    raise FigureError(f"training seed {r['seed']}'s {b} planning episodes are not seed 0's")
+            self.grid[b] = [k for r in self.runs for k in r["grid"][b]]
+            tag = [f"{r['seed']}/" if several else "" for r in self.runs for _ in r["grid"][b]]
+            self.cells[b] = np.array([f"{g}{t}/{f}" for g, (t, f, _) in zip(tag, self.grid[b])])
+            self.task_of[b] = np.array([f"{g}{t}" for g, (t, _, _) in zip(tag, self.grid[b])])
+            self.family_of[b] = np.array([f for _, f, _ in self.grid[b]])
+        for key in self.runs[0]["plan"]:
+            self.plan[key] = {q: np.concatenate([r["plan"][key][q] for r in self.runs])
+                              for q in self.runs[0]["plan"][key]}
+
+    def _across(self, per_run: Callable[[dict], Boot]) -> Boot:
+        """A statistic over the training seeds (``two_level``): the one seed's own where there is one."""
+        stats = [per_run(r) for r in self.runs]
+        return Boot(*two_level([x.point for x in stats], [x.boot for x in stats], self.seed_counts))
 
     # prediction and ablations: mean error at a horizon, over the shared windows
-    def _mean(self, x) -> Boot:
-        return Boot(x.mean(), boot_episode_mean(x, *self.windows))
+    @staticmethod
+    def _mean(run, x) -> Boot:
+        return Boot(x.mean(), boot_episode_mean(x, *run["windows"]))
 
     def pred(self, model: str, key: str) -> Boot:
         metric, h = key.split("@")
         col = reported_horizon(int(h), self.horizon) - 1
-        return self._mean(self.errors[model][f"{model}/{'position' if metric == 'pos' else 'heading'}"][:, col])
+        name = f"{model}/{'position' if metric == 'pos' else 'heading'}"
+        return self._across(lambda r: self._mean(r, r["errors"][model][name][:, col]))
 
     def pred_over_horizon(self, model: str, metric: str) -> Boot:
         """A model's error averaged over the whole horizon h = 1..H (``metric``: position or heading)."""
-        return self._mean(self.errors[model][f"{model}/{metric}"].mean(axis=1))
+        return self._across(lambda r: self._mean(r, r["errors"][model][f"{model}/{metric}"].mean(axis=1)))
 
     def ctx(self, context: str, h: int) -> Boot:
-        return self._mean(self.context[f"{context}/position"][:, reported_horizon(h, self.horizon) - 1])
+        col = reported_horizon(h, self.horizon) - 1
+        return self._across(lambda r: self._mean(r, r["context"][f"{context}/position"][:, col]))
 
     def margin(self, key: str, best: str, among) -> Boot:
         """How far the other models of ``among`` are above ``best`` at ``key``: the closest one's margin."""
@@ -275,7 +329,11 @@ class Evidence:
     # planning: a method's quantity on one boat, over the shared episodes
     def quantity(self, m: str, b: str, q: str) -> Boot:
         """Success in %, final distance over all episodes, energy and steps over successful episodes."""
-        d, w = self.plan[(m, b)], self.draws[b]
+        return self._across(lambda r: self._quantity(r, m, b, q))
+
+    @staticmethod
+    def _quantity(run, m: str, b: str, q: str) -> Boot:
+        d, w = run["plan"][(m, b)], run["draws"][b]
         s = d["success"]
         if q == "success_pct":
             return Boot(100 * s.mean(), 100 * (w @ s) / len(s))
@@ -285,31 +343,53 @@ class Evidence:
             return Boot((d[q] * s).sum() / s.sum() if s.any() else np.nan, (w @ (d[q] * s)) / (w @ s))
 
     def success_both(self, m: str) -> Boot:
-        n = sum(len(self.plan[(m, b)]["success"]) for b in BOATS)
-        return Boot(100 * sum(self.plan[(m, b)]["success"].sum() for b in BOATS) / n,
-                    100 * sum(self.draws[b] @ self.plan[(m, b)]["success"] for b in BOATS) / n)
+        def one(r):
+            n = sum(len(r["plan"][(m, b)]["success"]) for b in BOATS)
+            return Boot(100 * sum(r["plan"][(m, b)]["success"].sum() for b in BOATS) / n,
+                        100 * sum(r["draws"][b] @ r["plan"][(m, b)]["success"] for b in BOATS) / n)
+        return self._across(one)
+
+    def success_rate(self, m: str, boats=BOATS) -> Est:
+        """Success % of ``m`` over ``boats``' episodes: its Wilson interval with one seed; with several, the
+        two-level bootstrap (a Wilson interval on the pooled episodes would ignore the seeds' spread)."""
+        if len(self.runs) > 1:
+            return (self.quantity(m, boats[0], "success_pct") if len(boats) == 1 else self.success_both(m)).est()
+        k = int(sum(self.plan[(m, b)]["success"].sum() for b in boats))
+        return self.wilson(k, sum(len(self.plan[(m, b)]["success"]) for b in boats))
 
     def flow_spread(self, m: str, b: str) -> Boot:
         """Max minus min failure % across the flow families (the heatmap row's range)."""
-        s, w, one_hot = self.plan[(m, b)]["success"], self.draws[b], self.families[b]
-        size = one_hot.sum(axis=0)
-        point = 100 * (1 - (s @ one_hot) / size)
-        boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
-        return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
+        def one(r):
+            s, w, one_hot = r["plan"][(m, b)]["success"], r["draws"][b], self._families(r, b)
+            size = one_hot.sum(axis=0)
+            point = 100 * (1 - (s @ one_hot) / size)
+            boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
+            return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
+        return self._across(one)
+
+    @staticmethod
+    def _families(run, b) -> np.ndarray:
+        family = np.array([f for _, f, _ in run["grid"][b]])
+        present = [f for f in FLOW_FAMILIES if (family == f).any()]
+        return (family[:, None] == np.array(present)[None, :]).astype(np.float64)
 
     def flow_variance(self, m: str, b: str) -> Boot:
         """The between-family variance of success in points^2, binomial noise removed (``family_variance``),
         with its bootstrap over the boat's episodes (stratified by cell). The replicates are shifted by their
         bias: resampled within a cell, an episode repeats, so a replicate's noise term averages (n - 1) / n of
         the estimate's and the replicates centre on the uncorrected variance instead of the estimate."""
-        s = self.plan[(m, b)]["success"]
-        point = 1e4 * family_variance(s, self.family_of[b], self.cells[b])
-        boot = 1e4 * family_variance(s, self.family_of[b], self.cells[b], self.draws[b])
-        return Boot(point, boot - (boot.mean() - point))
+        def one(r):
+            s, keys = r["plan"][(m, b)]["success"], r["grid"][b]
+            family, cells = np.array([f for _, f, _ in keys]), np.array([f"{t}/{f}" for t, f, _ in keys])
+            point = 1e4 * family_variance(s, family, cells)
+            boot = 1e4 * family_variance(s, family, cells, r["draws"][b])
+            return Boot(point, boot - (boot.mean() - point))
+        return self._across(one)
 
     def flow_tests(self, m: str) -> dict:
         """The flow-sensitivity tests of method ``m``: twin against triangle (``boat_dispersion_test``) and each
-        boat's family effect (``family_effect_test``), as many permutations as bootstrap resamples."""
+        boat's family effect (``family_effect_test``), as many permutations as bootstrap resamples, on every
+        seed's episodes (permuted within a seed's cells and tasks)."""
         if m not in self._flow_tests:
             if self.grid["twin"] != self.grid["triangle"]:
                 raise FigureError("the twin and the triangle did not meet the same grid of tasks, families and "
@@ -330,17 +410,20 @@ class Evidence:
         episodes of ``boats`` (each boat's strength relative to its own authority), with the bootstrap over
         the shared episodes (stratified by cell, each boat's own draws). NaN where the strength does not vary."""
         x = np.concatenate([self.strength[b] for b in boats])
-        y = np.concatenate([100 * (1 - self.plan[(m, b)]["success"]) for b in boats])
-        w = np.concatenate([self.draws[b] for b in boats], axis=1)
 
-        def slope(weights):
+        def slope(weights, y):
             n = weights.sum(axis=-1)
             mx, my = weights @ x / n, weights @ y / n
             var = weights @ (x * x) / n - mx * mx
             with np.errstate(invalid="ignore", divide="ignore"):
                 return 0.1 * (weights @ (x * y) / n - mx * my) / np.where(var > 1e-15, var, np.nan)
 
-        return Boot(slope(np.ones_like(x)), slope(w))
+        def one(r):
+            y = np.concatenate([100 * (1 - r["plan"][(m, b)]["success"]) for b in boats])
+            w = np.concatenate([r["draws"][b] for b in boats], axis=1)
+            return Boot(slope(np.ones_like(x), y), slope(w, y))
+
+        return self._across(one)
 
     def wilson(self, successes, n) -> Est:
         lo, hi = wilson(successes, n)
@@ -352,8 +435,8 @@ class Evidence:
 
     def counts(self) -> dict:
         """The protocol counts this run used, from its datasets, config and planning episodes."""
-        b0 = self.plan[(METHODS[0], BOATS[0])]["success"]
-        cells = self.cells[BOATS[0]]
+        b0 = self.runs[0]["plan"][(METHODS[0], BOATS[0])]["success"]
+        cells = np.array([f"{t}/{f}" for t, f, _ in self.runs[0]["grid"][BOATS[0]]])
         tasks = {c.split("/")[0] for c in cells}
         flows = {c.split("/")[1] for c in cells}
         return {**data_counts(self.cfg, self.manifests["train"], self.manifests["test"]),
@@ -513,9 +596,7 @@ def _best_learned() -> Claim:
     def values(ev):
         out = []
         for m in MODELS:
-            k = int(sum(ev.plan[(m, b)]["success"].sum() for b in BOATS))
-            n = sum(len(ev.plan[(m, b)]["success"]) for b in BOATS)
-            out.append(Value(f"{LABELS[m]} success % (both boats)", ev.wilson(k, n), P.PLAN_SUCCESS_PCT[m],
+            out.append(Value(f"{LABELS[m]} success % (both boats)", ev.success_rate(m), P.PLAN_SUCCESS_PCT[m],
                              "success"))
         return out
 
@@ -553,8 +634,7 @@ def _flow_sensitive(m: str) -> Claim:
 def _table1(m: str, b: str, q: str) -> Claim:
     def value(ev):
         if q == "success_pct":
-            s = ev.plan[(m, b)]["success"]
-            ours = ev.wilson(int(s.sum()), len(s))
+            ours = ev.success_rate(m, (b,))
         else:
             ours = ev.quantity(m, b, q).est()
         return [Value(f"{LABELS[m]}, {b}, {_Q_LABEL[q]}", ours, P.TABLE1[(m, b)][QUANTITIES.index(q)], _Q_KIND[q])]
@@ -777,15 +857,53 @@ COLUMNS = ("id", "group", "verdict", "claim", "effect", "effect_lo", "effect_hi"
            "note", "statistic", "source")
 
 
-def write_claims(csv, md, cfg, prediction_flowmo, prediction_lewm, prediction_rssm, prediction_tdmpc2,
-                 ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength) -> str:
+def seed_sources(files: dict) -> tuple[dict, dict]:
+    """``write_claims``' per-seed keywords as (seed 0's {model: error file}, {seed: Evidence's replicate
+    sources}): ``prediction_<model>`` for seed 0, and ``seed<s>_prediction_<model>``, ``seed<s>_ablation_errors``
+    and ``seed<s>_plan_episodes`` for training seed s."""
+    errors, replicates = {}, {}
+    for key, path in files.items():
+        seed, rest = 0, key
+        if key.startswith("seed") and "_" in key and key[4:key.index("_")].isdigit():
+            seed, rest = int(key[4:key.index("_")]), key[key.index("_") + 1:]
+        model = rest.removeprefix("prediction_")
+        if seed == 0 and model in MODELS and rest != model:
+            errors[model] = path
+        elif seed > 0 and rest in ("ablation_errors", "plan_episodes"):
+            replicates.setdefault(seed, {"errors": {}})[rest] = path
+        elif seed > 0 and model in MODELS and rest != model:
+            replicates.setdefault(seed, {"errors": {}})["errors"][model] = path
+        else:
+            raise FigureError(f"claims: unknown input {key!r} (prediction_<model>, or seed<s>_prediction_<model>, "
+                              f"seed<s>_ablation_errors, seed<s>_plan_episodes for training seed s > 0)")
+    for seed, src in replicates.items():
+        lacking = [k for k in ("ablation_errors", "plan_episodes") if k not in src]
+        if lacking:
+            raise FigureError(f"claims: training seed {seed} has no {', '.join(lacking)}")
+    return errors, replicates
+
+
+def seeds_sentence(seeds: list[int]) -> str:
+    """What the intervals rest on: one training seed, or several and the two-level bootstrap."""
+    if len(seeds) == 1:
+        return ("One training seed (train.seeds: [0]): the intervals cover the test and planning episodes, not "
+                "training; config/seeds.yaml trains three.")
+    return (f"{len(seeds)} training seeds ({', '.join(map(str, seeds))}): every bootstrap interval resamples the "
+            "seeds, then the episodes within each seed; Table 1's success rates take that bootstrap in place of "
+            "Wilson's, and the permutation and McNemar tests and the figures' cells pool the seeds' episodes.")
+
+
+def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
+                 flow_strength, **runs) -> str:
     """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
-    summary lines."""
-    errors = {"flowmo": prediction_flowmo, "lewm": prediction_lewm, "rssm": prediction_rssm,
-              "tdmpc2": prediction_tdmpc2}
-    ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength)
+    summary lines. ``runs``: the per-window error files of every model and training seed, and every other
+    seed's ablation errors and planning episodes (``seed_sources``)."""
+    errors, replicates = seed_sources(runs)
+    ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
+                  replicates)
     judged = judge(ev, load([REPO_ROOT / f for f in PROFILES["paper"]]))
-    profile = profile_name(cfg)
+    n = len(ev.seeds)
+    profile = f"{profile_name(cfg)}; {n} training seed{'s' if n > 1 else ''}"
     rows = []
     for j in judged:
         c, e = j["claim"], j["effect"]
@@ -804,7 +922,7 @@ def write_claims(csv, md, cfg, prediction_flowmo, prediction_lewm, prediction_rs
            "control failed; *contradicted*: significant the other way; *not comparable*: a value whose protocol "
            "is not the paper's at this profile. Effect: positive where the paper's direction holds, with its "
            "95 % interval. Magnitude: the values against the paper's (within, outside, far outside, not "
-           "comparable).", "", choices_sentence(), ""]
+           "comparable).", "", choices_sentence(), "", seeds_sentence(ev.seeds), ""]
     for section, keep in (("Claims", lambda j: j["claim"].group != "Table 1"),
                           ("Table 1, entry by entry, and its bold marks", lambda j: j["claim"].group == "Table 1")):
         out += [f"## {section}", ""]
@@ -833,6 +951,8 @@ def figure_cells(ev: Evidence) -> list[str]:
     success of the learned planners (Figure 3B/C) and failure per (method, boat, flow family) (the heatmap).
     The paper prints neither as numbers, so they are reported, not judged."""
     out = ["## The figures' cells (reported, not judged: the paper prints no numbers for them)", ""]
+    if len(ev.seeds) > 1:
+        out += [f"Each cell's episodes pooled over the {len(ev.seeds)} training seeds (n counts them all).", ""]
 
     def cell(ok) -> str:
         k, n = int(ok.sum()), len(ok)

@@ -1,0 +1,9 @@
+# Seeds overlay: three training seeds instead of one, over any profile
+# (`snakemake --cores 2 all --configfile config/seeds.yaml`, or after config/paper.yaml).
+# Each model is trained, evaluated, ablated and planned once per seed, as separate cached jobs (seed 0 under
+# results/, seeds 1 and 2 under results/seeds/1 and results/seeds/2); the claims check then resamples seeds, then
+# episodes within a seed, and its summary says how many seeds it rests on (paper/PROTOCOL.md, section 22).
+# Three times the learned half of the run: about 3 h on the default profile's 2-core laptop.
+
+train:
+  seeds: [0, 1, 2]
