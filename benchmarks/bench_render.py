@@ -40,7 +40,8 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw
 
-from flowmo.render import HULL_COLORS, WATER, WORLD, render
+from flowmo.render import HULL_COLORS, WATER, render
+from flowmo.sim import WORKSPACE
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
 
@@ -77,8 +78,8 @@ def pil_vertices(poses: np.ndarray, boat: str, size: int) -> list[list[tuple[flo
     c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
     wx = poses[:, 0:1] + c * hull[:, 0] - s * hull[:, 1]
     wy = poses[:, 1:2] + s * hull[:, 0] + c * hull[:, 1]
-    k = size / WORLD
-    px, py = (wx * k).tolist(), ((WORLD - wy) * k).tolist()
+    k = size / WORKSPACE
+    px, py = (wx * k).tolist(), ((WORKSPACE - wy) * k).tolist()
     return [list(zip(a, b, strict=True)) for a, b in zip(px, py, strict=True)]
 
 
@@ -94,10 +95,10 @@ def pil_with_transform(poses_list, size: int, boat: str, fresh_out: bool = False
     into = np.empty((len(poses_list), size, size, 3), dtype=np.uint8) if fresh_out else None
     hull = MORPHOLOGIES[boat].hull.tolist()
     water, fill = tuple(WATER), tuple(HULL_COLORS[boat])
-    k = size / WORLD
+    k = size / WORKSPACE
     for i, (x, y, psi) in enumerate(poses_list):
         c, s = math.cos(psi), math.sin(psi)
-        v = [((x + c * a - s * b) * k, (WORLD - (y + s * a + c * b)) * k) for a, b in hull]
+        v = [((x + c * a - s * b) * k, (WORKSPACE - (y + s * a + c * b)) * k) for a, b in hull]
         im = Image.new("RGB", (size, size), water)
         ImageDraw.Draw(im).polygon(v, fill=fill)
         if into is not None:
@@ -123,7 +124,7 @@ def main(argv=None) -> None:
     sync = torch.cuda.synchronize if device.type == "cuda" else None
     rng = np.random.default_rng(args.seed)
     n = args.n
-    poses = np.c_[rng.uniform(0.0, WORLD, (n, 2)), rng.uniform(-np.pi, np.pi, n)]
+    poses = np.c_[rng.uniform(0.0, WORKSPACE, (n, 2)), rng.uniform(-np.pi, np.pi, n)]
     mixed = rng.integers(0, len(BOATS), n)
     poses_t = torch.from_numpy(poses).to(device)
     poses_list = poses.tolist()

@@ -20,11 +20,12 @@ from pathlib import Path
 
 import torch
 
+from flowmo.checkpoints import load_model
 from flowmo.config import REPO_ROOT, load
 from flowmo.data import load_dataset
 from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
 from flowmo.models import MODELS
-from flowmo.train import batch_windows, load_model, pose_losses
+from flowmo.train import batch_windows, pose_losses
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
 

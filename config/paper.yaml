@@ -1,7 +1,7 @@
 # Paper profile: the paper's protocol as this artifact implements it (a GPU machine or a SLURM cluster).
 # Merged over config/config.yaml: only what differs from the default is listed.
 # Not the paper's exact protocol: every profile, this one included, makes these choices of its own
-# (flowmo.figures.claims.ARTIFACT_CHOICES; each with its reason in paper/PROTOCOL.md):
+# (flowmo.claims.verdicts.ARTIFACT_CHOICES; each with its reason in paper/PROTOCOL.md):
 #   - GroupNorm after each encoder convolution (PROTOCOL 9)
 #   - positions standardized in the loss by 2.887 m (PROTOCOL 10)
 #   - the hull drawn with a red heading mark (PROTOCOL 7)

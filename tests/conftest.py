@@ -281,3 +281,35 @@ def one_step(name, cfg, batcher, windows, micro, exact=False):
     grads = {k: p.grad.detach().cpu().clone() for k, p in net.named_parameters()}
     weights = {k: p.detach().cpu().clone() for k, p in net.named_parameters()}
     return scalars, grads, weights, torch.get_rng_state(), opt.param_groups[0]
+
+
+@pytest.fixture(scope="session")
+def tiny_models(workdir):
+    """The test profile's config, training data and four trained models, from the workflow run the suite shares."""
+
+    cfg = profile("test")
+    return cfg, workdir / "results" / "data" / "train", workdir / "results" / "models"
+
+
+# ---- the planning tests' shared inputs ----------------------------------------------------------------------
+
+#: The three strong flow families of the planning tests' fixed episodes.
+FLOOR_FLOWS = ("uniform", "vortex", "shear")
+
+
+def floor_episodes(boat, per_cell):
+    """A fixed small set: the default profile's first ``per_cell`` episodes of every task in three flow
+    families (the grid's own paired episodes)."""
+    from flowmo.config import default_config
+    from flowmo.names import TASKS
+    from flowmo.plan.cell import grid_episodes
+
+    return grid_episodes(default_config(), boat, TASKS, FLOOR_FLOWS, per_cell)[:3]
+
+
+def planner_settings_with(**budget):
+    """The default profile's planner settings with ``budget`` changed."""
+    from flowmo.config import default_config
+    from flowmo.plan.cell import planner_settings
+
+    return planner_settings({**default_config()["plan"]["planner"], **budget})[0]

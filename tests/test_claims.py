@@ -15,12 +15,13 @@ import pytest
 import torch
 from conftest import profile
 
-from flowmo import paper_values as P
+from flowmo.claims.catalogue import QUANTITIES, claims
+from flowmo.claims.report import write_claims
 from flowmo.config import REPO_ROOT
-from flowmo.figures.claims import QUANTITIES, claims, write_claims
 from flowmo.figures.common import FigureError
 from flowmo.io import write_csv
-from flowmo.names import LABELS, METHODS, MODELS
+from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_METHODS, PAPER_MODELS
+from flowmo.paper import values as P
 
 PAPER_CFG = profile("paper")
 DEFAULT_CFG = profile("default")
@@ -73,7 +74,7 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
     (ev / "errors").mkdir(parents=True, exist_ok=True)
     episode = np.repeat(np.arange(N_EPISODES), N_WINDOWS // N_EPISODES)
     files = {}
-    for m in MODELS:
+    for m in PAPER_MODELS:
         p = prediction[m]
         e = _errors({"position": (p["pos@20"], p["pos@60"]), "heading": (p["heading@60"], p["heading@60"])}, rng)
         write_errors(ev / "errors" / f"{m}.npz", {f"{m}/{k}": v for k, v in e.items()}, episode)
@@ -86,7 +87,7 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
     write_csv(ev / "ablation.csv", ["context", "h", "metric", "mean", "lo", "hi"],
          [[c, h, "position", f"{ctx[f'{c}/position'][:, h - 1].mean():.6f}", 0, 9] for c in context for h in (20, 60)])
     write_csv(ev / "prediction_summary.csv", ["model", "pos@20", "pos@60", "heading@60"],
-         [[m, *(prediction[m][k] for k in ("pos@20", "pos@60", "heading@60"))] for m in MODELS])
+         [[m, *(prediction[m][k] for k in ("pos@20", "pos@60", "heading@60"))] for m in PAPER_MODELS])
     rows = [["flowmo", f, t, *v, 240, 240] for f in ("z", "c", "z+c") for t, v in probes.items()]
     write_csv(ev / "probes.csv", ["model", "features", "target", "r2", "lo", "hi", "n_fit", "n_score"], rows)
     write_csv(root / "tables/params.csv", ["model", "label", "params", "paper_params", "rel_diff_pct"],
@@ -138,9 +139,12 @@ def paper_run(tmp_path_factory):
 def test_the_papers_own_numbers_reproduce_every_claim(paper_run):
     got, lines = paper_run
     assert set(got) == {c.id for c in claims()}, "one row per claim"
-    assert len([c for c in got if c.startswith("table1_")]) == 64, "Table 1 entry by entry"
-    assert len([c for c in got if c.startswith("bold_")]) == 15, "every bold mark with a single best entry"
-    assert len([c for c in got if c.startswith("flow_sensitive_")]) == len(METHODS), "'consistently': per method"
+    assert len([c for c in got if c.startswith("table1_")]) == len(P.TABLE1) * len(QUANTITIES), "entry by entry"
+    bold = sum(len([m for m in block if P.TABLE1[(m, b)][i] == pick(P.TABLE1[(x, b)][i] for x in block)]) == 1
+               for block in (PAPER_MODELS, LOS_METHODS) for b in BOATS
+               for i, (_, better) in enumerate(P.TABLE1_QUANTITIES) for pick in [max if better == "higher" else min])
+    assert len([c for c in got if c.startswith("bold_")]) == bold, "every bold mark with a single best entry"
+    assert len([c for c in got if c.startswith("flow_sensitive_")]) == len(PAPER_METHODS), "'consistently': per method"
     bad = {k: (r["verdict"], r["values"]) for k, r in got.items() if r["verdict"] != "reproduced"}
     assert not bad, bad
     assert lines.splitlines()[0].startswith("Claims (profile: paper; 1 training seed): ") and "reproduced, of" in lines
@@ -218,7 +222,7 @@ REVERSED = {
     "plan": {**base_plan(), ("flowmo", "twin"): [0.6, 0.608, 232.9, 268.6],
              ("flowmo", "triangle"): [0.6, 0.52, 209.4, 218.1], ("rssm", "triangle"): [0.5, 0.623, 248.2, 223.8]},
     # every method's triangle fails in every shear episode: the triangle the flow-sensitive boat
-    "flip_episodes": {(m, "triangle"): (lambda t, f, i, ok: ok and f != "shear") for m in METHODS},
+    "flip_episodes": {(m, "triangle"): (lambda t, f, i, ok: ok and f != "shear") for m in PAPER_METHODS},
     # the twin's failures meet its weakest flows: failure falls with strength, and the twin's falls most
     "strength": lambda b, t, f, i, n: rising(b, t, f, i, n) if b == "triangle" else 0.7 - rising(b, t, f, i, n),
 }
@@ -280,7 +284,7 @@ def test_table1_entries_and_bold_marks_flip(tmp_path):
         _, block, boat, *q = c.id.split("_")
         q = "_".join(q)
         i = QUANTITIES.index(q)
-        methods = MODELS if block == "learned" else tuple(m for m in METHODS if m not in MODELS)
+        methods = PAPER_MODELS if block == "learned" else tuple(m for m in PAPER_METHODS if m not in PAPER_MODELS)
         top = [m for m in methods if c.text.startswith(f"Table 1 bold: {LABELS[m]} ")]
         assert len(top) == 1, c.text
         worst[(top[0], boat)][i] = (0.3 if i == 0 else 10 * worst[(top[0], boat)][i])
@@ -306,17 +310,17 @@ def test_claims_are_deterministic_and_refuse_mismatched_inputs(tmp_path, paper_r
 # ---- the paper's generated text -----------------------------------------------------------------------------
 
 def _model_files(root, device="NVIDIA RTX 5090"):
-    from flowmo.train import MODEL_FORMAT, VERSION
+    from flowmo.checkpoints import MODEL_FORMAT, VERSION
 
     out = {}
-    for m in MODELS:
+    for m in PAPER_MODELS:
         out[m] = root / f"{m}.pt"
         torch.save({"format": MODEL_FORMAT, "version": VERSION, "trained_on": device}, out[m])
     return out
 
 
 def numbers(root, cfg=PAPER_CFG, **plant):
-    from flowmo.figures.numbers import write_numbers
+    from flowmo.paper.numbers import write_numbers
 
     inputs = planted(root, cfg, **plant)
     write_claims(root / "claims.csv", root / "claims.md", cfg, **inputs)
@@ -412,7 +416,7 @@ def test_flow_sensitivity_passes_a_real_effect_and_not_binomial_noise_at_the_def
 def test_the_artifacts_own_choices_are_named_where_a_reviewer_reads_the_paper_profile(tmp_path):
     """Each choice every profile makes, with its PROTOCOL section, in config/paper.yaml, the README and the
     claims report, and nobody calls the paper profile the paper's exact protocol."""
-    from flowmo.figures.claims import ARTIFACT_CHOICES
+    from flowmo.claims.verdicts import ARTIFACT_CHOICES
 
     yaml_text = (REPO_ROOT / "config/paper.yaml").read_text()
     readme = " ".join((REPO_ROOT / "README.md").read_text().split())

@@ -163,3 +163,14 @@ def test_unreadable_config_files_are_refused(tmp_path):
     bad.write_text(yaml.safe_dump([1, 2]))
     with pytest.raises(ConfigError, match="mapping"):
         load([bad])
+
+
+def test_every_registered_model_needs_its_architecture_section_and_no_other_model_has_one(cfg):
+    missing = copy.deepcopy(cfg)
+    del missing["models"]["rssm"]
+    with pytest.raises(ConfigError, match=r"no architecture section for the registered model\(s\) \['rssm'\]"):
+        validate(missing)
+    extra = copy.deepcopy(cfg)
+    extra["models"]["dreamer"] = {"embed": 64}
+    with pytest.raises(ConfigError, match="models.dreamer: not a registered world model"):
+        validate(extra)

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from flowmo.config import REPO_ROOT
+from flowmo.names import MODELS
 
 SCRIPT = REPO_ROOT / "benchmarks" / "device_check.sh"
 
@@ -28,7 +29,7 @@ def test_the_device_check_runs_on_cpu_at_tiny_sizes(tmp_path):
     s = json.loads(out.read_text())
     assert s["failed"] == [] and s["profile"] == "paper (tiny)"
     assert "passed" in s["device_tests"]["result"] and "failed" not in s["device_tests"]["result"]
-    for name in ("flowmo", "lewm", "rssm", "tdmpc2"):
+    for name in MODELS:
         for precision in ("fp32", "bf16"):
             assert s["throughput"][f"{name}/{precision}"]["samples_per_s"] > 0
         assert s["evaluation"][name]["windows_per_s"] > 0 and s["planning"][name]["decisions_per_s"] > 0

@@ -189,7 +189,7 @@ def test_paper_build_says_clearly_that_it_needs_latexmk(tmp_path, capsys, monkey
 
 
 def test_the_paper_rule_reads_the_files_its_source_includes(tmp_path):
-    from flowmo.paper import paper_inputs
+    from flowmo.paper.build import paper_inputs
     from flowmo.stages import STAGES
 
     got = paper_inputs(REPO_ROOT / "paper/flowmo-wm.tex")

@@ -90,7 +90,7 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
 
 
 def test_the_paper_rebuilds_to_the_same_bytes_and_leaves_no_build_folder(paper, tmp_path):
-    from flowmo.paper import build_paper
+    from flowmo.paper.build import build_paper
 
     workdir, _, _ = paper
     build_paper(SOURCE, tmp_path / "again.pdf", root=workdir, latex_log=tmp_path / "latex.log")

@@ -64,7 +64,8 @@ def test_the_tolerance_grows_as_the_evidence_shrinks_and_is_never_zero():
 
 #: The unit tests that compare float results of two computation orders, or of float32 against float64.
 NUMERIC = ["tests/test_rounding.py", "tests/test_train.py", "tests/test_models.py", "tests/test_memory.py",
-           "tests/test_threads.py", "tests/test_plan.py", "tests/test_evaluate.py", "tests/test_cuda.py"]
+           "tests/test_threads.py", "tests/test_tasks.py", "tests/test_los.py", "tests/test_planner.py",
+           "tests/test_plan_cells.py", "tests/test_evaluate.py", "tests/test_cuda.py"]
 #: Left out of the rerun, to keep it near a minute: tests of the LOS controllers and the true-simulator
 #: planner (numpy, no torch kernel), and training runs compared with themselves on one kernel path (the
 #: loss falling, the resume after a kill), which the unit tests of a step cover there.

@@ -13,9 +13,10 @@ import torch
 import yaml
 from conftest import UNIT_ROUNDOFF_32, assert_order_close, one_step, profile, step_windows
 
+from flowmo.checkpoints import CheckpointError, load_model
 from flowmo.data import generate_dataset
 from flowmo.models import MODELS
-from flowmo.train import CheckpointError, TrainingError, load_model, lr_at, pose_losses, train
+from flowmo.train import TrainingError, lr_at, pose_losses, train
 
 
 @pytest.fixture(scope="module")
@@ -249,18 +250,18 @@ def test_tampered_resume_checkpoint_is_refused(cfg, data_dir, tmp_path):
 
     real = tr.train
     with pytest.raises(KeyboardInterrupt):
-        orig_save = tr._save
+        orig_save = tr.save
 
         def save_then_stop(obj, path):
             orig_save(obj, path)
             if obj["format"] == tr.CKPT_FORMAT:
                 raise KeyboardInterrupt
 
-        tr._save = save_then_stop
+        tr.save = save_then_stop
         try:
             real("flowmo", c, data_dir, tmp_path / "m.pt", tmp_path / "m.csv", ckdir, log=lambda m: None)
         finally:
-            tr._save = orig_save
+            tr.save = orig_save
     (ck,) = ckdir.glob("*.pt")
     obj = torch.load(ck, weights_only=True)
     obj["fingerprint"] = "0" * 64

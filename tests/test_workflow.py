@@ -7,11 +7,12 @@ from pathlib import Path
 import pytest
 from conftest import REPO_MARK, TEST_PROFILE, profile, snakemake
 
+from flowmo.claims.catalogue import claims as claims_catalogue
+from flowmo.claims.verdicts import VERDICTS
 from flowmo.config import REPO_ROOT
 from flowmo.data import generate_dataset, load_dataset
-from flowmo.figures.claims import VERDICTS
-from flowmo.figures.claims import claims as claims_catalogue
 from flowmo.models import MODELS
+from flowmo.names import LOS_METHODS
 
 
 def test_all_runs_on_the_test_profile(workdir):
@@ -97,7 +98,8 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)
     assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning
-    assert got["plan_cell_learned"] == got["plan_cell_los"] == 4 * cells_per_method
+    assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
+    assert got["plan_cell_los"] == len(LOS_METHODS) * cells_per_method
     wider = tmp_path / "wider.yaml"
     wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
     got = planned(workdir, wider)
@@ -184,7 +186,7 @@ def test_tables_figures_numbers_and_claims(workdir):
 
 
 def test_models_and_parameter_table(workdir):
-    from flowmo.train import load_model
+    from flowmo.checkpoints import load_model
 
     cfg = profile("test")
     for m in MODELS:

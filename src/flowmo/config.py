@@ -127,7 +127,8 @@ def _walk_ranges(node, path):
 
 
 def _check_semantics(cfg: dict) -> None:
-    """What JSON schema cannot say: ranges are ordered, proportions have a positive sum, the checkpoint
+    """What JSON schema cannot say: every registered model has its architecture section and no other model
+    does, ranges are ordered, proportions have a positive sum, the checkpoint
     interval is a multiple of the logging interval, the training seeds hold seed 0, and every method's planner is
     consistent."""
     from flowmo.stages import planner_for
@@ -138,6 +139,16 @@ def _check_semantics(cfg: dict) -> None:
     for key in ("boats", "modes", "flow_families"):
         if not sum(cfg["data"][key].values()) > 0:
             raise ConfigError(f"config key data.{key}: proportions must have a positive sum")
+    from flowmo.names import MODELS
+
+    shared = {"encoder_channels", "head_hidden"}
+    missing = [m for m in MODELS if m not in cfg["models"]]
+    if missing:
+        raise ConfigError(f"config key models: no architecture section for the registered model(s) {missing}")
+    unknown = sorted(set(cfg["models"]) - shared - set(MODELS))
+    if unknown:
+        raise ConfigError(f"config key models.{unknown[0]}: not a registered world model (flowmo.names."
+                          f"MODEL_REGISTRY holds {', '.join(MODELS)})")
     tc = cfg["train"]
     if tc["checkpoint_every"] % tc["log_every"]:
         raise ConfigError(f"config key train.checkpoint_every: {tc['checkpoint_every']} is not a multiple of "

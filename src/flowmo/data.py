@@ -38,13 +38,12 @@ import numpy as np
 
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_dir
-from flowmo.names import BOATS, FLOW_FAMILIES
+from flowmo.names import BOATS, FLOW_FAMILIES, SPLITS
 from flowmo.sim import PARAM_NAMES, STATE_NAMES
 from flowmo.sim.episodes import MODES, sample_episode, simulate
 
 FORMAT = "flowmo-dataset"
 VERSION = 1
-SPLITS = ("train", "test")
 CHUNK = 4096  # episodes simulated per batch
 
 DESCRIPTIONS = {

@@ -28,16 +28,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from flowmo.checkpoints import load_model
 from flowmo.data import load_dataset
 from flowmo.device import resolve_device
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
 from flowmo.memory import in_chunks
-from flowmo.names import MODELS, reported_horizon
+from flowmo.names import CONTEXTS, MODELS, reported_horizon
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
 from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval
-from flowmo.train import load_model
 from flowmo.windows import WindowBatcher, draw_pool, window_index
 
 SUMMARY = (("position", 20), ("position", 60), ("heading", 60))
@@ -197,7 +197,6 @@ def evaluate_model(model: str, cfg: dict, model_file, data, prediction, errors=N
     return Path(prediction)
 
 
-CONTEXTS = ("inferred", "zero", "shuffled")
 
 
 def ablation(cfg: dict, model_file, data, table, errors=None, log=print) -> Path:

@@ -1,9 +1,34 @@
 """The paper's named things, each defined once, in the paper's order (no torch, no numpy: cheap to import).
 
-Boats, tasks, flow families, the dataset splits, the four world models and the eight planning methods, with
-the labels that tables and figures print. ``flowmo.sim`` builds the boats and flows named here,
-``flowmo.plan`` the tasks and methods, ``flowmo.models`` the models; the workflow's wildcards come from here.
+Boats, tasks, flow families, the dataset splits, the world models and the planning methods, with the labels
+that tables and figures print. ``flowmo.sim`` builds the boats and flows named here, ``flowmo.plan`` the tasks
+and methods, ``flowmo.models`` the models; the workflow's wildcards come from here.
+
+A world model is its module plus one ``MODEL_REGISTRY`` entry (and its ``models.<name>`` config section): the
+entry names its class, label, colour and macro name, and, for the paper's four, the paper's parameter count.
+``MODELS`` is every registered model (what a run trains, evaluates and plans with); ``PAPER_MODELS`` the
+paper's comparison set, which the paper's numbers and the claims check speak of.
 """
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Method:
+    """One planning method: its label, colour and the letters-only name its macros take in numbers.tex."""
+
+    label: str
+    colour: str
+    macro: str
+
+
+@dataclass(frozen=True)
+class Model(Method):
+    """One world model: ``cls`` ("module:Class") builds it from its ``models.<name>`` config section;
+    ``paper_params``: the paper's parameter count, None for a model that is not one of the paper's."""
+
+    cls: str = ""
+    paper_params: int | None = None
 
 #: The two boat morphologies (``flowmo.sim.vehicles``).
 BOATS = ("twin", "triangle")
@@ -24,24 +49,38 @@ FLOW_FAMILIES = (
 TASKS = ("reach", "station_keeping", "square", "zigzag")
 #: The dataset splits.
 SPLITS = ("train", "test")
+#: Frames of history a window carries: o_{t-31..t} (the paper's 32).
+HISTORY = 32
+#: The context-ablation conditions of FlowMo-WM's c_t (the paper's inferred, zero and shuffled context).
+CONTEXTS = ("inferred", "zero", "shuffled")
 
-#: The four learned world models: FlowMo-WM and the three parameter-matched comparison models.
-MODELS = ("flowmo", "lewm", "rssm", "tdmpc2")
+#: The world models: FlowMo-WM and the three parameter-matched comparison models, in the paper's order.
+MODEL_REGISTRY = {
+    "flowmo": Model("FlowMo-WM", "#d62728", "Flowmo", "flowmo.models.flowmo:FlowMoWM", 663_964),
+    "lewm": Model("LeWorldModel", "#1f77b4", "Lewm", "flowmo.models.lewm:LeWM", 664_612),
+    "rssm": Model("PlaNet/RSSM", "#2ca02c", "Rssm", "flowmo.models.rssm:RSSM", 664_644),
+    "tdmpc2": Model("TD-MPC2", "#9467bd", "Tdmpc", "flowmo.models.tdmpc2:TDMPC2", 667_780),
+}
 #: The four LOS reference controllers (``flowmo.plan.los``).
-LOS_METHODS = ("pid_los", "noflow_los", "estimator_los", "oracle_los")
+LOS_REGISTRY = {
+    "pid_los": Method("PID/LOS", "#7f7f7f", "PidLos"),
+    "noflow_los": Method("No-Flow LOS", "#bcbd22", "NoflowLos"),
+    "estimator_los": Method("Current-Estimator LOS", "#17becf", "EstimatorLos"),
+    "oracle_los": Method("Oracle-Flow LOS", "#8c564b", "OracleLos"),
+}
+#: Every registered world model: what a run trains, evaluates and plans with.
+MODELS = tuple(MODEL_REGISTRY)
+#: The paper's comparison set (FlowMo-WM first): the models the paper's numbers and claims speak of.
+PAPER_MODELS = tuple(m for m, e in MODEL_REGISTRY.items() if e.paper_params is not None)
+LOS_METHODS = tuple(LOS_REGISTRY)
 #: The planning grid's methods: the learned planners above, the LOS references below (the paper's table order).
 METHODS = MODELS + LOS_METHODS
+#: The paper's planning methods (Table 1).
+PAPER_METHODS = PAPER_MODELS + LOS_METHODS
 
-LABELS = {
-    "flowmo": "FlowMo-WM",
-    "lewm": "LeWorldModel",
-    "rssm": "PlaNet/RSSM",
-    "tdmpc2": "TD-MPC2",
-    "pid_los": "PID/LOS",
-    "noflow_los": "No-Flow LOS",
-    "estimator_los": "Current-Estimator LOS",
-    "oracle_los": "Oracle-Flow LOS",
-}
+LABELS = {m: e.label for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
+COLORS = {m: e.colour for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
+MACROS = {m: e.macro for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
 BOAT_LABELS = {"twin": "Twin-thruster boat", "triangle": "Triangular boat"}
 TASK_LABELS = {"reach": "Reach", "station_keeping": "Station keeping", "square": "Square", "zigzag": "Zigzag"}
 FLOW_LABELS = {

@@ -34,7 +34,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 from sklearn.linear_model import RidgeCV
 from sklearn.metrics import r2_score
 from sklearn.pipeline import make_pipeline
@@ -64,15 +63,9 @@ def informative_columns(y: np.ndarray, fit: np.ndarray) -> np.ndarray:
     return np.flatnonzero((y[fit].std(axis=0) > 0) & (y[~fit].std(axis=0) > 0))
 
 
-def features(name: str, state) -> dict[str, np.ndarray]:
-    """Named feature matrices from a model's latent state."""
-    if name == "flowmo":
-        z, c = (s.double().cpu().numpy() for s in state)
-        return {"z": z, "c": c, "z+c": np.concatenate([z, c], axis=1)}
-    if name == "rssm":
-        h, s, _ = state
-        return {"latent": torch.cat([h, s], dim=1).double().cpu().numpy()}
-    return {"latent": state.double().cpu().numpy()}
+def features(net, state) -> dict[str, np.ndarray]:
+    """Named float64 feature matrices of a model's latent state (its ``probe_features``)."""
+    return {k: v.double().cpu().numpy() for k, v in net.probe_features(state).items()}
 
 
 def fit_probe(x_fit, y_fit, x_score, alphas) -> np.ndarray:
@@ -119,7 +112,7 @@ def run_probes(cfg: dict, data, table, log=print, **model_files) -> Path:
             draws = episode_draws(windows[~fit, 0], n_boot, cfg["seed"], for_train_seed(train_seed, "probes"))
             net = eval_model(cfg, name, path, batcher)
             state = encode_all(net, batcher, windows, int(cfg["eval"]["batch"]), stage=f"probes of {name}")[0]
-            for fname, x in features(name, state).items():
+            for fname, x in features(net, state).items():
                 for tname in PROBE_TARGETS:
                     y = targets[tname].reshape(len(windows), -1)
                     if tname == "flow_family":

@@ -59,11 +59,10 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from flowmo.paper_values import PROTOCOL
+from flowmo.paper.values import PROTOCOL
+from flowmo.sim.dynamics import WORKSPACE
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
-#: Workspace side [m]: images span [0, WORLD] x [0, WORLD].
-WORLD = 10.0
 #: Water background colour (RGB).
 WATER = (28, 72, 118)
 #: Hull colour of each boat (RGB): off-white twin, amber triangle.
@@ -113,7 +112,7 @@ def _geometry(boat: int, size: int, hull_scale: float = 1.0):
     edges = np.concatenate([np.c_[normal, offset], [[-1.0, 0.0, -float(m.bow_cut) * hull_scale]]])
     # Pixels with any coverage lie inside the hull offset outward by half a pixel
     # (per edge, as the max-edge distance does); bound that polygon's vertices.
-    scale = size / WORLD
+    scale = size / WORKSPACE
     grown = offset + 0.5 / scale
     reach = 0.0
     for k in range(len(hull)):
@@ -180,7 +179,7 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
     edges, patch, reach, colours = _geometry(boat, size, hull_scale)
     dev = pose.device
     n = pose.shape[0]
-    scale = size / WORLD
+    scale = size / WORKSPACE
     f32 = torch.float32
     # Trigonometry in float64 then rounded: the same float32 whatever the element's place in the batch.
     psi = pose[:, 2].double()
@@ -315,5 +314,5 @@ def render(poses, boat: str | Sequence | np.ndarray | torch.Tensor, size: int, h
 
 __all__ = [
     "CHUNK_BYTES", "CHUNK_CUDA", "CHUNK_MAX", "CHUNK_MIN", "HULL_COLORS", "MARK_COLOR", "PAPER_IMAGE_SIZE", "WATER",
-    "WORLD", "hull_scale_for", "render",
+    "hull_scale_for", "render",
 ]

@@ -17,10 +17,13 @@
   many outcome vectors at once; ``family_effect_test`` and ``boat_dispersion_test``: permutation tests of a
   family effect (families permuted within task) and of one boat's family variance above another's (boat labels
   permuted within each (task, family) cell).
+* ``Est`` and ``Boot``: a number with its 95 % interval, and a statistic with its bootstrap replicates, on which
+  differences, ``least``, ``most`` and ``gain_pct`` act replicate by replicate.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from math import comb
 
 import numpy as np
@@ -235,3 +238,55 @@ def boat_dispersion_test(a, b, family, cell, n_perm: int, rng) -> dict:
     null = family_variance(dealt[:, :n], family, cell) - family_variance(dealt[:, n:], family, cell)
     greater, less = _p_values(va - vb, null)
     return {"difference": va - vb, "a": va, "b": vb, "p_greater": greater, "p_less": less}
+
+
+# ---- a statistic with its interval -------------------------------------------------------------------------
+
+#: The level of every interval.
+LEVEL = 0.95
+
+
+@dataclass(frozen=True)
+class Est:
+    """A number and its 95 % interval."""
+
+    value: float
+    lo: float
+    hi: float
+
+    def text(self, fmt="{:.3f}") -> str:
+        if not np.isfinite(self.value):
+            return "n/a"
+        if self.lo == self.hi == self.value:
+            return fmt.format(self.value)
+        return f"{fmt.format(self.value)} [{fmt.format(self.lo)}, {fmt.format(self.hi)}]"
+
+
+class Boot:
+    """A statistic's point value and its bootstrap replicates; differences and minima act on both."""
+
+    def __init__(self, point, boot):
+        self.point, self.boot = float(point), np.asarray(boot, dtype=np.float64)
+
+    def __sub__(self, other: Boot) -> Boot:
+        return Boot(self.point - other.point, self.boot - other.boot)
+
+    def est(self) -> Est:
+        ok = self.boot[np.isfinite(self.boot)]
+        lo, hi = percentile_interval(ok, LEVEL) if ok.size else (np.nan, np.nan)
+        return Est(self.point, float(lo), float(hi))
+
+
+def least(*stats: Boot) -> Boot:
+    """The smallest of several statistics, replicate by replicate."""
+    return Boot(min(s.point for s in stats), np.min([s.boot for s in stats], axis=0))
+
+
+def most(*stats: Boot) -> Boot:
+    """The largest of several statistics, replicate by replicate."""
+    return Boot(max(s.point for s in stats), np.max([s.boot for s in stats], axis=0))
+
+
+def gain_pct(mine: Boot, closest: Boot) -> Boot:
+    """Percent by which ``mine`` is below ``closest``."""
+    return Boot(100 * (1 - mine.point / closest.point), 100 * (1 - mine.boot / closest.boot))

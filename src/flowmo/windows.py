@@ -20,11 +20,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from flowmo.names import HISTORY
 from flowmo.render import hull_scale_for, render
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE
-
-HISTORY = 32
 
 
 def valid_times(steps: int, horizon: int) -> np.ndarray:

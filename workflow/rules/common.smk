@@ -1,5 +1,6 @@
 # Shared by all rules: the validated run config, the grid's wildcards and each job's parameters.
 
+import glob
 import os
 import sys
 
@@ -64,9 +65,15 @@ PACKAGE = os.path.normpath(os.path.join(workflow.basedir, "..", "src", "flowmo")
 
 
 def figure_module(stage):
-    """The module that draws a table or figure: an input, so editing it rebuilds that output only."""
-    dotted = STAGES[stage].function.split(":")[0]
-    return os.path.join(PACKAGE, *dotted.split(".")[1:]) + ".py"
+    """The code that makes a table, a figure, the paper's numbers or the claims: an input, so editing it rebuilds
+    that output only. A table's or figure's own module; for the numbers and the claims, the modules of the claims
+    check and of the paper's build (flowmo.claims, flowmo.paper), which read each other."""
+    parts = STAGES[stage].function.split(":")[0].split(".")[1:]
+    if parts[0] in ("claims", "paper"):
+        return sorted(
+            glob.glob(os.path.join(PACKAGE, "claims", "*.py")) + glob.glob(os.path.join(PACKAGE, "paper", "*.py"))
+        )
+    return os.path.join(PACKAGE, *parts) + ".py"
 
 
 def qualitative_inputs(wildcards=None):

@@ -82,12 +82,12 @@ rule claims:
         "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1"
 
 
-from flowmo.paper import paper_inputs
+from flowmo.paper.build import paper_inputs
 
 PAPER_TEX = os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex")
 
 
-# The tables and figures the source includes (flowmo.paper.paper_inputs), not every one the workflow makes.
+# The tables and figures the source includes (flowmo.paper.build.paper_inputs), not every one the workflow makes.
 rule paper:
     input:
         **paper_inputs(PAPER_TEX),

@@ -211,9 +211,15 @@ properties:
     properties:
       horizon: {type: integer, minimum: 1, description: "predicted steps H (history fixed at 32)"}
   models:
+    description: >
+      the shared encoder and pose head, and one architecture section per registered world model
+      (flowmo.names.MODEL_REGISTRY): the paper's four are described here; the config check requires a section for
+      every registered model and refuses one for a model that is not registered
     type: object
-    additionalProperties: false
-    required: [encoder_channels, head_hidden, flowmo, lewm, rssm, tdmpc2]
+    required: [encoder_channels, head_hidden]
+    additionalProperties:
+      description: "another registered model's architecture section (its class reads it)"
+      type: object
     properties:
       encoder_channels:
         type: array

@@ -13,19 +13,9 @@ from pathlib import Path
 
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, atomic_write_text, write_csv
-from flowmo.names import BOAT_LABELS, BOATS, FLOW_LABELS, LABELS, LOS_METHODS, METHODS, MODELS, TASK_LABELS
 
-#: One colour per method, the same in every figure (learned: saturated; LOS: greys and muted).
-COLORS = {
-    "flowmo": "#d62728",
-    "lewm": "#1f77b4",
-    "rssm": "#2ca02c",
-    "tdmpc2": "#9467bd",
-    "pid_los": "#7f7f7f",
-    "noflow_los": "#bcbd22",
-    "estimator_los": "#17becf",
-    "oracle_los": "#8c564b",
-}
+# One colour per method, the same in every figure (learned: saturated; LOS: greys and muted): the registries'.
+from flowmo.names import BOAT_LABELS, BOATS, COLORS, FLOW_LABELS, LABELS, LOS_METHODS, METHODS, MODELS, TASK_LABELS
 
 __all__ = ["BOAT_LABELS", "BOATS", "COLORS", "FLOW_LABELS", "FigureError", "LABELS", "LOS_METHODS", "METHODS", "MODELS",
            "TASK_LABELS", "read_csv", "save_figure", "setup_matplotlib", "write_table"]

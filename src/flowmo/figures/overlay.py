@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Circle
 
-from flowmo.render import WORLD
+from flowmo.sim import WORKSPACE
 
 #: Default styles (any keyword argument overrides them).
 FLOW_STYLE = {"color": "white", "alpha": 0.7, "pivot": "mid", "angles": "xy", "zorder": 2}
@@ -34,10 +34,10 @@ def show_frame(ax, frame, **kw):
         raise ValueError(f"frame must have shape (S, S, 3), got {img.shape}")
     opts = {"interpolation": "nearest", "zorder": 0}
     opts.update(kw)
-    # origin="upper": row 0 at the top, i.e. at y = WORLD, as the renderer draws it.
-    im = ax.imshow(img, extent=(0.0, WORLD, 0.0, WORLD), origin="upper", **opts)
-    ax.set_xlim(0.0, WORLD)
-    ax.set_ylim(0.0, WORLD)
+    # origin="upper": row 0 at the top, i.e. at y = WORKSPACE, as the renderer draws it.
+    im = ax.imshow(img, extent=(0.0, WORKSPACE, 0.0, WORKSPACE), origin="upper", **opts)
+    ax.set_xlim(0.0, WORKSPACE)
+    ax.set_ylim(0.0, WORKSPACE)
     ax.set_aspect("equal")
     return im
 
@@ -46,7 +46,7 @@ def draw_flow(ax, flow, n: int = 15, **kw):
     """Quiver of ``flow.velocity(xy)`` at the centres of an n x n grid of cells; returns the Quiver."""
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    c = (np.arange(n) + 0.5) * (WORLD / n)
+    c = (np.arange(n) + 0.5) * (WORKSPACE / n)
     gx, gy = np.meshgrid(c, c)
     xy = np.stack([gx, gy], axis=-1).reshape(-1, 2)
     vel = _numpy(flow.velocity(xy)).reshape(n, n, 2)

@@ -9,6 +9,7 @@ from flowmo.figures.common import read_csv, write_table
 def build(params, tex, md) -> None:
     rows = read_csv(params, ("model", "label", "params", "paper_params", "rel_diff_pct"))
     header = ["Model", "Parameters", "Paper", "Difference (%)"]
-    body = [[r["label"], f"{int(r['params']):,}", f"{int(r['paper_params']):,}", f"{float(r['rel_diff_pct']):+.2f}"]
-            for r in rows]
+    # a model that is not the paper's has no paper count: its cells are a dash
+    body = [[r["label"], f"{int(r['params']):,}", f"{int(r['paper_params']):,}" if r["paper_params"] else "-",
+             f"{float(r['rel_diff_pct']):+.2f}" if r["rel_diff_pct"] else "-"] for r in rows]
     write_table({"tex": tex, "md": md}, header, body)

@@ -1,24 +1,27 @@
-"""The four world models on one supervised pose-rollout interface (``flowmo.models.base``).
+"""The world models on one supervised pose-rollout interface (``flowmo.models.base``).
 
-``MODELS`` names them in the paper's order; ``build(name, cfg)`` makes one
-from the ``models.<name>`` config section.
+``MODELS`` names them in the paper's order (the registry, ``flowmo.names.MODEL_REGISTRY``); ``build(name,
+cfg)`` makes one from the ``models.<name>`` config section.
 """
 
 from __future__ import annotations
 
-from flowmo.models.base import CONTEXTS, WorldModel, n_params
-from flowmo.models.flowmo import FlowMoWM
-from flowmo.models.lewm import LeWM
-from flowmo.models.rssm import RSSM
-from flowmo.models.tdmpc2 import TDMPC2
-from flowmo.names import LABELS as NAMES_LABELS
-from flowmo.names import MODELS
+import importlib
 
-CLASSES = {"flowmo": FlowMoWM, "lewm": LeWM, "rssm": RSSM, "tdmpc2": TDMPC2}
+from flowmo.models.base import WorldModel, n_params
+from flowmo.names import LABELS as NAMES_LABELS
+from flowmo.names import MODEL_REGISTRY, MODELS
+
+
+def _class(spec: str) -> type[WorldModel]:
+    module, name = spec.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+CLASSES = {m: _class(e.cls) for m, e in MODEL_REGISTRY.items()}
 LABELS = {m: NAMES_LABELS[m] for m in MODELS}
-assert tuple(CLASSES) == MODELS
-#: Parameter counts reported by the paper.
-PAPER_PARAMS = {"flowmo": 663_964, "lewm": 664_612, "rssm": 664_644, "tdmpc2": 667_780}
+#: Parameter counts reported by the paper (its four models).
+PAPER_PARAMS = {m: e.paper_params for m, e in MODEL_REGISTRY.items() if e.paper_params is not None}
 
 
 def build(name: str, cfg: dict) -> WorldModel:
@@ -36,15 +39,18 @@ def model_section(cfg: dict, name: str) -> dict:
 
 
 def write_param_table(cfg: dict, table) -> str:
-    """The four models' parameter counts beside the paper's, as the CSV ``table``; returns its text."""
+    """Every model's parameter count beside the paper's (empty for a model that is not the paper's), as the CSV
+    ``table``; returns its text."""
     from flowmo.io import write_csv
 
     rows = []
     for m in MODELS:
         n = n_params(build(m, model_section(cfg, m)))
-        rows.append([m, LABELS[m], n, PAPER_PARAMS[m], f"{100 * (n / PAPER_PARAMS[m] - 1):.3f}"])
+        paper = PAPER_PARAMS.get(m)
+        rows.append([m, LABELS[m], n, "" if paper is None else paper,
+                     "" if paper is None else f"{100 * (n / paper - 1):.3f}"])
     return write_csv(table, ("model", "label", "params", "paper_params", "rel_diff_pct"), rows)
 
 
-__all__ = ["CONTEXTS", "LABELS", "MODELS", "PAPER_PARAMS", "WorldModel", "build", "model_section", "n_params",
+__all__ = ["LABELS", "MODELS", "PAPER_PARAMS", "WorldModel", "build", "model_section", "n_params",
            "write_param_table"]

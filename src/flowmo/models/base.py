@@ -16,7 +16,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-CONTEXTS = ("inferred", "zero", "shuffled")
+from flowmo.names import CONTEXTS
 
 
 class WorldModel(nn.Module):
@@ -46,6 +46,11 @@ class WorldModel(nn.Module):
         for a deterministic model. Drawn for the whole batch, a micro-batch takes its windows' rows, so a step
         split into micro-batches uses the generator exactly as the whole batch does."""
         return None
+
+    def probe_features(self, state) -> dict[str, torch.Tensor]:
+        """Named (B, D) feature matrices of the latent state at t for the frozen linear probes
+        (``flowmo.probes``): the whole latent state, unless a model names its parts."""
+        return {"latent": state}
 
     def _no_context(self, context):
         if context != "inferred":

@@ -56,6 +56,11 @@ class FlowMoWM(WorldModel):
         _, h = self.long_gru(torch.cat([emb[:, self._long], stride_actions], dim=-1))
         return z[0], self.context_head(h[0])
 
+    def probe_features(self, state) -> dict[str, torch.Tensor]:
+        """The object-motion state z_t, the context c_t, and both."""
+        z, c = state
+        return {"z": z, "c": c, "z+c": torch.cat([z, c], dim=1)}
+
     def base(self, z, a):
         """F(z, a): action-conditioned base dynamics."""
         return self.F(torch.cat([z, a], dim=-1))

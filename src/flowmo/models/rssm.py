@@ -18,8 +18,10 @@ from torch.nn import functional as fn
 
 from flowmo.models.base import WorldModel
 from flowmo.models.layers import Encoder, PoseHead, mlp
+from flowmo.names import HISTORY
 
-HISTORY = tuple(range(-31, 1))
+#: Every frame of the history, o_{t-31..t}: the filter runs over all of them.
+OFFSETS = tuple(range(1 - HISTORY, 1))
 MIN_STD = 0.1
 
 
@@ -39,7 +41,7 @@ def free_bits(kl, free_nats: float):
 
 
 class RSSM(WorldModel):
-    offsets = HISTORY
+    offsets = OFFSETS
 
     def __init__(self, cfg: dict):
         super().__init__()
@@ -58,7 +60,7 @@ class RSSM(WorldModel):
         (step, window, dimension) in which per-step ``randn`` calls of (batch, stoch) draw them (the same
         numbers when batch x stoch is a multiple of 16, as it is for every profile)."""
         p = next(self.parameters())
-        return torch.randn(len(HISTORY) + horizon, batch, self.stoch, device=p.device, dtype=p.dtype).transpose(0, 1)
+        return torch.randn(len(OFFSETS) + horizon, batch, self.stoch, device=p.device, dtype=p.dtype).transpose(0, 1)
 
     def forward(self, frames, index, hist_actions, fut_actions, context="inferred", perm=None, noise=None):
         self._noise = noise
@@ -97,13 +99,18 @@ class RSSM(WorldModel):
         qm, qs = (torch.stack(q, dim=1) for q in zip(*posts))
         return h, s, gaussian_kl(qm, qs, pm, ps)  # kl: (B, 32)
 
+    def probe_features(self, state) -> dict[str, torch.Tensor]:
+        """The deterministic and stochastic state [h_t, s_t] (the posterior mean in evaluation)."""
+        h, s, _ = state
+        return {"latent": torch.cat([h, s], dim=1)}
+
     def rollout(self, state, fut_actions, context="inferred", perm=None):
         self._no_context(context)
         h, s, kl = state
         latents = [torch.cat([h, s], dim=-1)]
         for t in range(fut_actions.shape[1]):
             h = self.cell(torch.cat([s, fut_actions[:, t]], dim=-1), h)
-            s = self._sample(*_gaussian(self.prior_net(h)), len(HISTORY) + t)
+            s = self._sample(*_gaussian(self.prior_net(h)), len(OFFSETS) + t)
             latents.append(torch.cat([h, s], dim=-1))
         poses = self.head(torch.stack(latents, dim=1))  # the head once, over the H + 1 stacked latents
         aux = {"kl": free_bits(kl, self.free_nats), "kl_raw": kl.mean().detach()}

@@ -20,24 +20,25 @@ from torch import nn
 from flowmo.models.base import WorldModel
 from flowmo.models.layers import Encoder, PoseHead, SimNorm, mlp
 
-HISTORY = tuple(range(-7, 1))
+#: The last eight frames of the history, o_{t-7..t}, fused into the latent.
+OFFSETS = tuple(range(-7, 1))
 
 
 class TDMPC2(WorldModel):
-    offsets = HISTORY
+    offsets = OFFSETS
 
     def __init__(self, cfg: dict):
         super().__init__()
         self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
         d, w = cfg["latent"], cfg["hidden"]
-        k = len(HISTORY)
+        k = len(OFFSETS)
         simnorm = partial(SimNorm, cfg["simnorm_group"])
         self.fuse = mlp([k * (cfg["embed"] + 3), w, d], act=nn.Mish, out_act=simnorm, norm=True)
         self.dynamics = mlp([d + 3, w, w, d], act=nn.Mish, out_act=simnorm, norm=True)
         self.head = PoseHead(d, cfg["head_hidden"])
 
     def encode_embeddings(self, emb, hist_actions):
-        x = torch.cat([emb, hist_actions[:, -len(HISTORY):]], dim=-1).flatten(1)
+        x = torch.cat([emb, hist_actions[:, -len(OFFSETS):]], dim=-1).flatten(1)
         return self.fuse(x)
 
     def rollout(self, state, fut_actions, context="inferred", perm=None):

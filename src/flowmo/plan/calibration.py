@@ -17,7 +17,7 @@ import numpy as np
 
 from flowmo.io import write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, TASKS
-from flowmo.paper_values import TABLE1
+from flowmo.paper.values import TABLE1
 from flowmo.plan.cell import PlanError, cell_episodes, read_cells
 from flowmo.sim import top_speed
 from flowmo.stats import wilson

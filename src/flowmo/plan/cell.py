@@ -95,9 +95,9 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file
             raise PlanError(f"{method} is a learned planner and needs its trained model (--in model_file=...)")
         import torch
 
+        from flowmo.checkpoints import load_model
         from flowmo.device import resolve_device
         from flowmo.plan.predictor import ModelPredictor
-        from flowmo.train import load_model
 
         device = resolve_device(cfg["plan"]["device"], "plan.device")
         model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)

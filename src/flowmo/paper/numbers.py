@@ -17,26 +17,27 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from flowmo import paper_values as P
+from flowmo.claims.evidence import data_counts
+from flowmo.claims.verdicts import MAGNITUDE_FAR, profile_name, tally
 from flowmo.figures.ablation_table import values as ablation_values
-from flowmo.figures.claims import MAGNITUDE_FAR, data_counts, profile_name, tally
-from flowmo.figures.common import BOATS, LABELS, LOS_METHODS, MODELS, FigureError, read_csv
+from flowmo.figures.common import BOATS, LABELS, FigureError, read_csv
 from flowmo.io import atomic_write_text
-from flowmo.names import PAPER_PROBE_TARGETS
+from flowmo.names import MACROS, PAPER_METHODS, PAPER_MODELS, PAPER_PROBE_TARGETS
+from flowmo.paper import values as P
 
 
 def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
     v: dict = {}
     rows = read_csv(prediction_summary, ("model", "pos@20", "pos@60", "heading@60"))
     pred = {r["model"]: r for r in rows}
-    missing = [m for m in MODELS if m not in pred]
+    missing = [m for m in PAPER_MODELS if m not in pred]
     if missing:
         raise FigureError(f"{prediction_summary}: lacks model(s) {missing}")
-    for m in MODELS:
+    for m in PAPER_MODELS:
         for k in ("pos@20", "pos@60", "heading@60"):
             v[f"{k}:{m}"] = float(pred[m][k])
     for k in ("pos@20", "pos@60", "heading@60"):
-        others = {m: v[f"{k}:{m}"] for m in MODELS if m != "flowmo"}
+        others = {m: v[f"{k}:{m}"] for m in PAPER_MODELS if m != "flowmo"}
         closest = min(others, key=others.get)
         v[f"{k}:closest"] = closest
         v[f"{k}:closest_value"] = others[closest]
@@ -51,7 +52,7 @@ def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
             raise FigureError(f"{probes}: lacks FlowMo-WM's [z, c] probe of {t}")
     rows = read_csv(plan_summary, ("method", "boat", "task", "flow", "episodes", "successes", "failure_pct"))
     agg = {(r["method"], r["boat"]): r for r in rows if r["task"] == "all" and r["flow"] == "all"}
-    for m in (*MODELS, *LOS_METHODS):
+    for m in PAPER_METHODS:
         n = k = 0
         for b in BOATS:
             if (m, b) in agg:
@@ -66,7 +67,7 @@ def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
     for b in BOATS:
         fails = {}
         for r in rows:
-            if r["boat"] == b and r["task"] == "all" and r["flow"] != "all":
+            if r["boat"] == b and r["task"] == "all" and r["flow"] != "all" and r["method"] in PAPER_METHODS:
                 fails.setdefault(r["method"], []).append(float(r["failure_pct"]))
         spreads = [max(f) - min(f) for f in fails.values() if f]
         means = [sum(f) / len(f) for f in fails.values() if f]
@@ -74,15 +75,14 @@ def collect(prediction_summary, ablation, probes, plan_summary, params) -> dict:
         v[f"plan:{b}:mean_failure"] = sum(means) / len(means) if means else float("nan")
     rows = read_csv(params, ("model", "params", "paper_params"))
     for r in rows:
-        v[f"params:{r['model']}"] = int(r["params"])
-        v[f"paper_params:{r['model']}"] = int(r["paper_params"])
-    counts = [v[f"params:{m}"] for m in MODELS if f"params:{m}" in v]
+        if r["model"] in PAPER_MODELS:
+            v[f"params:{r['model']}"] = int(r["params"])
+            v[f"paper_params:{r['model']}"] = int(r["paper_params"])
+    counts = [v[f"params:{m}"] for m in PAPER_MODELS if f"params:{m}" in v]
     v["params:spread_pct"] = 100 * (max(counts) - min(counts)) / min(counts)
     return v
 
 
-_NAME = {"flowmo": "Flowmo", "lewm": "Lewm", "rssm": "Rssm", "tdmpc2": "Tdmpc", "pid_los": "PidLos",
-         "noflow_los": "NoflowLos", "estimator_los": "EstimatorLos", "oracle_los": "OracleLos"}
 _METRIC = {"pos@20": "PosTwenty", "pos@60": "PosSixty", "heading@60": "HeadingSixty"}
 
 
@@ -90,8 +90,8 @@ def macros(v: dict) -> dict:
     """{macro name: text} for numbers.tex (names are letters only, as LaTeX needs)."""
     out = {}
     for k, name in _METRIC.items():
-        for m in MODELS:
-            out[f"{name}{_NAME[m]}"] = f"{v[f'{k}:{m}']:.3f}"
+        for m in PAPER_MODELS:
+            out[f"{name}{MACROS[m]}"] = f"{v[f'{k}:{m}']:.3f}"
         out[f"{name}Closest"] = f"{v[f'{k}:closest_value']:.3f}"
         out[f"{name}ClosestName"] = LABELS[v[f"{k}:closest"]]
         out[f"{name}Gain"] = f"{v[f'{k}:gain_pct']:.0f}"
@@ -100,22 +100,22 @@ def macros(v: dict) -> dict:
             out[f"Ablation{c.capitalize()}{name}"] = f"{v[f'ablation:{c}:pos@{h}']:.3f}"
     for t, name in (("momentum", "Momentum"), ("local_flow", "LocalFlow"), ("drift", "Drift")):
         out[f"ProbeZC{name}"] = f"{v[f'probe:flowmo:z+c:{t}']:.3f}"
-    for m in (*MODELS, *LOS_METHODS):
+    for m in PAPER_METHODS:
         if f"plan:{m}:episodes" not in v:
             continue
-        out[f"Plan{_NAME[m]}Successes"] = f"{v[f'plan:{m}:successes']:,}"
-        out[f"Plan{_NAME[m]}Episodes"] = f"{v[f'plan:{m}:episodes']:,}"
-        out[f"Plan{_NAME[m]}SuccessPct"] = f"{v[f'plan:{m}:success_pct']:.1f}"
+        out[f"Plan{MACROS[m]}Successes"] = f"{v[f'plan:{m}:successes']:,}"
+        out[f"Plan{MACROS[m]}Episodes"] = f"{v[f'plan:{m}:episodes']:,}"
+        out[f"Plan{MACROS[m]}SuccessPct"] = f"{v[f'plan:{m}:success_pct']:.1f}"
         for b in BOATS:
             if f"plan:{m}:{b}:episodes" in v:
-                out[f"Plan{_NAME[m]}{b.capitalize()}Successes"] = f"{v[f'plan:{m}:{b}:successes']:,}"
-                out[f"Plan{_NAME[m]}{b.capitalize()}Episodes"] = f"{v[f'plan:{m}:{b}:episodes']:,}"
-    others = sorted((v[f"plan:{m}:success_pct"] for m in MODELS[1:] if f"plan:{m}:success_pct" in v),
+                out[f"Plan{MACROS[m]}{b.capitalize()}Successes"] = f"{v[f'plan:{m}:{b}:successes']:,}"
+                out[f"Plan{MACROS[m]}{b.capitalize()}Episodes"] = f"{v[f'plan:{m}:{b}:episodes']:,}"
+    others = sorted((v[f"plan:{m}:success_pct"] for m in PAPER_MODELS[1:] if f"plan:{m}:success_pct" in v),
                     reverse=True)
     out["PlanOthersSuccessPct"] = ", ".join(f"{x:.1f}\\%" for x in others)
-    for m in MODELS:
+    for m in PAPER_MODELS:
         if f"params:{m}" in v:
-            out[f"Params{_NAME[m]}"] = f"{v[f'params:{m}']:,}".replace(",", "{,}")
+            out[f"Params{MACROS[m]}"] = f"{v[f'params:{m}']:,}".replace(",", "{,}")
     return out
 
 
@@ -143,7 +143,7 @@ def _lr(x: float) -> str:
 
 def trained_on(model_files) -> str:
     """The device the models were trained on, from their files, as the text names it."""
-    from flowmo.train import MODEL_FORMAT, load_checkpoint
+    from flowmo.checkpoints import MODEL_FORMAT, load_checkpoint
 
     names = sorted({load_checkpoint(f, MODEL_FORMAT).get("trained_on", "an unrecorded device") for f in model_files})
     out = []
@@ -156,7 +156,7 @@ def trained_on(model_files) -> str:
 
 
 def protocol_values(cfg: dict, train_data, test_data, plan_summary) -> dict:
-    """The protocol this run used, in the paper's terms (``flowmo.paper_values.COUNTS`` and ``PROTOCOL``)."""
+    """The protocol this run used, in the paper's terms (``flowmo.paper.values.COUNTS`` and ``PROTOCOL``)."""
     from flowmo.windows import HISTORY
 
     tr, te = (json.loads((Path(d) / "manifest.json").read_text()) for d in (train_data, test_data))
@@ -278,11 +278,11 @@ def prose_macros(verdicts: dict, v: dict) -> dict:
                                "does not have the highest success rate",
                                "is not significantly ahead of the other planners in success rate"),
         "FlowSensitivity": pick(
-            _holds(verdicts, *(f"flow_sensitive_{m}" for m in (*MODELS, *LOS_METHODS))),
+            _holds(verdicts, *(f"flow_sensitive_{m}" for m in PAPER_METHODS)),
             "is consistently more sensitive", "is not more sensitive",
             "is on average, though not for every method, more sensitive"
-            if sum(verdicts[f"flow_sensitive_{m}"] in HOLDS for m in (*MODELS, *LOS_METHODS))
-            > sum(verdicts[f"flow_sensitive_{m}"] == "contradicted" for m in (*MODELS, *LOS_METHODS))
+            if sum(verdicts[f"flow_sensitive_{m}"] in HOLDS for m in PAPER_METHODS)
+            > sum(verdicts[f"flow_sensitive_{m}"] == "contradicted" for m in PAPER_METHODS)
             else "is not consistently more sensitive"),
     }
 

@@ -1,6 +1,6 @@
 """The paper's own numbers (``paper/flowmo-wm.tex``), each written once: what the claims check compares with.
 
-No numpy, no torch: cheap to import. The parameter counts are ``flowmo.models.PAPER_PARAMS``.
+No numpy, no torch: cheap to import. The parameter counts are the model registry's (``flowmo.names.MODEL_REGISTRY``).
 """
 
 from __future__ import annotations

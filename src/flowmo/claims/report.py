@@ -1,0 +1,144 @@
+"""The judged claims as ``results/claims.csv`` and ``results/claims.md`` (``flowmo.claims``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flowmo.claims.catalogue import claims
+from flowmo.claims.evidence import Evidence, seed_sources
+from flowmo.claims.verdicts import (
+    PROFILES,
+    VERDICTS,
+    choices_sentence,
+    comparable,
+    magnitude,
+    profile_name,
+    tally,
+    value_text,
+    verdict,
+)
+from flowmo.config import REPO_ROOT, load
+from flowmo.io import atomic_write_text, write_csv
+from flowmo.names import (
+    BOATS,
+    LABELS,
+    PAPER_METHODS,
+    PAPER_MODELS,
+)
+from flowmo.stats import (
+    Boot,
+)
+
+
+def judge(ev: Evidence, paper_cfg: dict) -> list[dict]:
+    """Every claim with its effect, values and verdict."""
+    out = []
+    for c in claims():
+        eff = c.effect(ev) if c.effect is not None else None
+        eff = eff.est() if isinstance(eff, Boot) else eff
+        values = c.values(ev)
+        ok = comparable(ev.cfg, paper_cfg, c.protocol)
+        test = c.test(ev) if c.test is not None else None
+        control = c.control(ev) if c.control is not None else (True, "")
+        out.append({"claim": c, "effect": eff, "values": values, "comparable": ok, "magnitude": magnitude(values, ok),
+                    "verdict": verdict(eff, values, ok, test, control), "note": c.note(ev)})
+    return out
+
+
+def summary_lines(judged: list[dict], profile: str) -> list[str]:
+    return tally([{"group": j["claim"].group, "verdict": j["verdict"], "comparable": j["comparable"]}
+                  for j in judged], profile)
+
+
+COLUMNS = ("id", "group", "verdict", "claim", "effect", "effect_lo", "effect_hi", "comparable", "magnitude", "values",
+           "note", "statistic", "source")
+
+
+def seeds_sentence(seeds: list[int]) -> str:
+    """What the intervals rest on: one training seed, or several and the two-level bootstrap."""
+    if len(seeds) == 1:
+        return ("One training seed (train.seeds: [0]): the intervals cover the test and planning episodes, not "
+                "training; config/seeds.yaml trains three.")
+    return (f"{len(seeds)} training seeds ({', '.join(map(str, seeds))}): every bootstrap interval resamples the "
+            "seeds, then the episodes within each seed; Table 1's success rates take that bootstrap in place of "
+            "Wilson's, and the permutation and McNemar tests and the figures' cells pool the seeds' episodes.")
+
+
+def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
+                 flow_strength, **runs) -> str:
+    """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
+    summary lines. ``runs``: the per-window error files of every model and training seed, and every other
+    seed's ablation errors and planning episodes (``seed_sources``)."""
+    errors, replicates = seed_sources(runs)
+    ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
+                  replicates)
+    judged = judge(ev, load([REPO_ROOT / f for f in PROFILES["paper"]]))
+    n = len(ev.seeds)
+    profile = f"{profile_name(cfg)}; {n} training seed{'s' if n > 1 else ''}"
+    rows = []
+    for j in judged:
+        c, e = j["claim"], j["effect"]
+        rows.append([c.id, c.group, j["verdict"], c.text, *(("", "", "") if e is None else
+                                                           (f"{e.value:.6g}", f"{e.lo:.6g}", f"{e.hi:.6g}")),
+                     "yes" if j["comparable"] else "no", j["magnitude"],
+                     "; ".join(value_text(v, j["comparable"]) for v in j["values"]), j["note"], c.statistic, c.source])
+    write_csv(csv, COLUMNS, rows)
+    lines = summary_lines(judged, profile)
+    out = [f"# {lines[0]}", "", f"**{lines[1]}**", "",
+           "Verdicts (`flowmo.claims`, paper/PROTOCOL.md): *reproduced*: the claim's direction is "
+           "significant at 95 % and its values are within tolerance of the paper's; *direction*: significant, "
+           "values outside tolerance or not comparable at this profile; *direction, magnitude not reproduced*: "
+           "significant at a comparable profile, a value far outside its tolerance (its whole interval beyond "
+           "the tolerance table's `far` band); *inconclusive*: the interval spans no effect, or a positive "
+           "control failed; *contradicted*: significant the other way; *not comparable*: a value whose protocol "
+           "is not the paper's at this profile. Effect: positive where the paper's direction holds, with its "
+           "95 % interval. Magnitude: the values against the paper's (within, outside, far outside, not "
+           "comparable).", "", choices_sentence(), "", seeds_sentence(ev.seeds), ""]
+    for section, keep in (("Claims", lambda j: j["claim"].group != "Table 1"),
+                          ("Table 1, entry by entry, and its bold marks", lambda j: j["claim"].group == "Table 1")):
+        out += [f"## {section}", ""]
+        for v in VERDICTS:
+            group = [j for j in judged if keep(j) and j["verdict"] == v]
+            if not group:
+                continue
+            out += [f"### {v} ({len(group)})", "",
+                    "| claim | effect [95 % CI] | magnitude | values | statistic | source |",
+                    "|---|---|---|---|---|---|"]
+            for j in group:
+                c = j["claim"]
+                eff = "" if j["effect"] is None else j["effect"].text("{:.3g}")
+                vals = "<br>".join(value_text(x, j["comparable"]) for x in j["values"])
+                if j["note"]:
+                    vals = f"{vals}<br>{j['note']}" if vals else j["note"]
+                out.append(f"| {c.text} | {eff} | {j['magnitude']} | {vals} | {c.statistic} | `{c.source}` |")
+            out.append("")
+    out += figure_cells(ev)
+    atomic_write_text(md, "\n".join(out))
+    return "\n".join(lines)
+
+
+def figure_cells(ev: Evidence) -> list[str]:
+    """The figures' cells with their 95 % Wilson intervals, as the claims report's last section: per-task
+    success of the learned planners (Figure 3B/C) and failure per (method, boat, flow family) (the heatmap).
+    The paper prints neither as numbers, so they are reported, not judged."""
+    out = ["## The figures' cells (reported, not judged: the paper prints no numbers for them)", ""]
+    if len(ev.seeds) > 1:
+        out += [f"Each cell's episodes pooled over the {len(ev.seeds)} training seeds (n counts them all).", ""]
+
+    def cell(ok) -> str:
+        k, n = int(ok.sum()), len(ok)
+        return ev.wilson(k, n).text("{:.1f}") + f" (n = {n})"
+
+    for title, methods, by, rate in (
+            ("Per-task success % of the learned planners (Figure 3B/C)", PAPER_MODELS, 0, lambda s: s),
+            ("Failure % per flow family (the heatmap, Figure 4)", PAPER_METHODS, 1, lambda s: 1 - s)):
+        for b in BOATS:
+            levels = list(dict.fromkeys(k[by] for k in ev.grid[b]))
+            out += [f"### {title}: {b}", "", "| method | " + " | ".join(levels) + " |",
+                    "|---|" + "---|" * len(levels)]
+            group = np.array([k[by] for k in ev.grid[b]])
+            for m in methods:
+                s = rate(ev.plan[(m, b)]["success"])
+                out.append(f"| {LABELS[m]} | " + " | ".join(cell(s[group == v]) for v in levels) + " |")
+            out.append("")
+    return out

@@ -1,0 +1,93 @@
+"""The registries: a world model is its module plus one entry of ``flowmo.names.MODEL_REGISTRY`` and its
+``models.<name>`` config section, and everything downstream (training, prediction, planning, tables, figures,
+the paper's numbers, the claims) takes it from there."""
+
+import csv
+
+from conftest import QUICK_PROFILE, REPO_MARK, checkout_copy, snakemake
+
+from flowmo.claims.catalogue import claims
+from flowmo.names import COLORS, LABELS, MACROS, METHODS, MODEL_REGISTRY, MODELS, PAPER_METHODS, PAPER_MODELS
+
+#: A small world model of its own: the current frame's embedding, a linear latent and a residual MLP step.
+TOY_MODULE = '''"""A toy world model: the current frame's latent rolled forward by a residual MLP."""
+
+import torch
+from torch import nn
+
+from flowmo.models.base import WorldModel
+from flowmo.models.layers import Encoder, PoseHead, mlp
+
+
+class ToyWM(WorldModel):
+    offsets = (0,)
+
+    def __init__(self, cfg: dict):
+        super().__init__()
+        self.encoder = Encoder(tuple(cfg["channels"]), cfg["embed"])
+        self.proj = nn.Linear(cfg["embed"], cfg["latent"])
+        self.step = mlp([cfg["latent"] + 3, cfg["latent"], cfg["latent"]])
+        self.head = PoseHead(cfg["latent"], cfg["head_hidden"])
+
+    def encode_embeddings(self, emb, hist_actions):
+        return self.proj(emb[:, 0])
+
+    def rollout(self, state, fut_actions, context="inferred", perm=None):
+        self._no_context(context)
+        z, latents = state, [state]
+        for h in range(fut_actions.shape[1]):
+            z = z + self.step(torch.cat([z, fut_actions[:, h]], dim=-1))
+            latents.append(z)
+        return self.head(torch.stack(latents, dim=1)), {}
+'''
+
+
+def test_every_method_has_its_label_colour_and_macro_from_one_registry():
+    assert MODELS == tuple(MODEL_REGISTRY) and METHODS[:len(MODELS)] == MODELS
+    assert PAPER_MODELS == ("flowmo", "lewm", "rssm", "tdmpc2"), "the paper's comparison set, FlowMo-WM first"
+    assert set(PAPER_METHODS) <= set(METHODS)
+    for m in METHODS:
+        assert LABELS[m] and COLORS[m].startswith("#") and MACROS[m].isalpha(), m
+    assert len(set(COLORS.values())) == len(METHODS) and len(set(MACROS.values())) == len(METHODS)
+
+
+def _register_toy(repo):
+    (repo / "src/flowmo/models/toy.py").write_text(TOY_MODULE)
+    names = repo / "src/flowmo/names.py"
+    text = names.read_text()
+    end = text.index("\n", text.index('    "tdmpc2": Model(')) + 1
+    names.write_text(text[:end] + '    "toy": Model("Toy WM", "#000000", "Toy", "flowmo.models.toy:ToyWM"),\n'
+                     + text[end:])
+    config = repo / "config/config.yaml"
+    text = config.read_text()
+    end = text.index("\n", text.index("    simnorm_group:")) + 1
+    config.write_text(text[:end] + "  toy:\n    embed: 64\n    latent: 32\n" + text[end:])
+
+
+def test_a_fifth_model_runs_through_prediction_planning_tables_numbers_and_claims(quick_workdir, tmp_path):
+    """Registered in a copy of the checkout (its module, its registry entry, its config section), a fifth model
+    is trained, evaluated, probed and planned with, and appears in the tables; the paper's numbers and the claims,
+    which speak of the paper's four, are the four-model run's byte for byte."""
+    repo = checkout_copy(tmp_path / "checkout")
+    _register_toy(repo)
+    wd = tmp_path / "run"
+    wd.mkdir()
+    (wd / REPO_MARK).write_text(str(repo))
+    snakemake(wd, "all", "--configfile", *QUICK_PROFILE)
+    res = wd / "results"
+    assert (res / "models" / "toy.pt").exists() and (res / "eval" / "errors" / "toy.npz").exists()
+    summary = {r["model"] for r in csv.DictReader(open(res / "eval" / "prediction_summary.csv"))}
+    assert summary == {*PAPER_MODELS, "toy"}
+    plan = {r["method"] for r in csv.DictReader(open(res / "plan" / "summary.csv"))}
+    assert "toy" in plan and len(list((res / "plan" / "toy").rglob("*.csv"))) == \
+        len(list((res / "plan" / "flowmo").rglob("*.csv"))), "a learned cell per grid cell"
+    assert "Toy WM" in (res / "tables" / "planning.md").read_text()
+    params = {r["model"]: r for r in csv.DictReader(open(res / "tables" / "params.csv"))}
+    assert params["toy"]["paper_params"] == "" and "Toy WM | " in (res / "tables" / "params.md").read_text()
+    assert {r["model"] for r in csv.DictReader(open(res / "eval" / "probes.csv"))} == {*PAPER_MODELS, "toy"}
+    for name in ("prediction_success", "failure_by_flow", "failure_by_strength"):
+        assert (wd / "figures" / f"{name}.png").exists(), name
+    ids = [r["id"] for r in csv.DictReader(open(res / "claims.csv"))]
+    assert set(ids) == {c.id for c in claims()} and not [i for i in ids if "toy" in i], "the paper's claims only"
+    for rel in ("results/claims.csv", "paper/generated/numbers.tex"):
+        assert (wd / rel).read_bytes() == (quick_workdir / rel).read_bytes(), f"{rel}: the paper's four changed"
