@@ -3,7 +3,11 @@
 the paper's numbers, the claims) takes it from there."""
 
 import csv
+import os
+import subprocess
+import sys
 
+import pytest
 from conftest import QUICK_PROFILE, REPO_MARK, checkout_copy, snakemake
 
 from flowmo.claims.catalogue import claims
@@ -91,3 +95,27 @@ def test_a_fifth_model_runs_through_prediction_planning_tables_numbers_and_claim
     assert set(ids) == {c.id for c in claims()} and not [i for i in ids if "toy" in i], "the paper's claims only"
     for rel in ("results/claims.csv", "paper/generated/numbers.tex"):
         assert (wd / rel).read_bytes() == (quick_workdir / rel).read_bytes(), f"{rel}: the paper's four changed"
+
+
+def test_a_rules_call_is_checked_against_its_stage_function_when_the_workflow_is_read(tmp_path):
+    from flowmo.stages import StageError, check_call
+
+    good = "flowmo fig-failure-by-flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png}"
+    check_call("fig_failure_by_flow", good)
+    with pytest.raises(StageError, match="passes summry, which flowmo.figures.failure_by_flow:build does not take"
+                                         "; lacks summary"):
+        check_call("fig_failure_by_flow", good.replace("--in summary=", "--in summry="))
+    with pytest.raises(StageError, match="rule tab_params: its flowmo call lacks md"):
+        check_call("tab_params", "flowmo tab-params --in params={input.params} --out tex={output.tex}")
+    check_call("claims", "flowmo claims {params.ins} --out csv=a --out md=b",
+               {"ins": "--in ablation_errors=x --in probes=x --in plan_episodes=x --in params=x --in train_data=x "
+                       "--in test_data=x --in flow_strength=x --in prediction_flowmo=x"})  # **runs: any other key
+    # a rule file with a misspelt key stops the workflow before any job, naming the rule
+    repo = checkout_copy(tmp_path / "checkout")
+    smk = repo / "workflow" / "rules" / "figures.smk"
+    smk.write_text(smk.read_text().replace("--in calibration={input.calibration}", "--in calib={input.calibration}"))
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(repo / "workflow" / "Snakefile"), "-d",
+                           str(tmp_path), "-n", "all", "--cores", "1"], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(repo / "src")))
+    assert proc.returncode != 0
+    assert "rule fig_los_calibration: its flowmo call passes calib" in proc.stdout + proc.stderr

@@ -13,7 +13,10 @@ renderer nor the planner. Cheap to import: no torch, no numpy.
 
 from __future__ import annotations
 
+import ast
+import re
 from dataclasses import dataclass
+from pathlib import Path
 
 from flowmo.errors import FlowmoError
 from flowmo.names import BOATS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
@@ -55,7 +58,7 @@ STAGES = {
                               ("seed", "sim", "data"), ids=("split",), torch=True),
     "train": Stage("flowmo.train:train", "train one world model on the training split (one training seed)",
                    TRAINING, ("model", "train_seed"), torch=True, device=True),
-    "count_params": Stage("flowmo.models:write_param_table", "the four models' parameter counts against the "
+    "count_params": Stage("flowmo.models:write_param_table", "every model's parameter count against the "
                           "paper's", ("models",), torch=True),
     "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
                       EVALUATION, ("model",), torch=True, device=True),
@@ -162,3 +165,42 @@ def _sorted(node):
     if isinstance(node, list):
         return [_sorted(v) for v in node]
     return node
+
+
+def _signature(stage: str) -> ast.arguments:
+    """The arguments of the stage's library function, read from its module's source (nothing imported: the
+    workflow checks every rule at start-up)."""
+    module, name = STAGES[stage].function.split(":")
+    path = Path(__file__).parent.joinpath(*module.split(".")[1:])
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.FunctionDef) and node.name == name:
+            return node.args
+    raise StageError(f"{stage}: {path} has no function {name}")
+
+
+def check_call(stage: str, shell: str, params: dict | None = None) -> None:
+    """A rule's ``flowmo`` call against its stage's function, when the workflow is read rather than when the job
+    runs: every ``--in KEY=`` and ``--out KEY=`` of the command (``{params.name}`` expanded from ``params``'
+    strings) is one of the function's parameters, and every parameter without a default that is not the config,
+    the log, a job identity or a list of bare paths is given. Raises a ``StageError`` naming the rule and keys."""
+    st = STAGES[stage]
+    for name, value in (params or {}).items():
+        if isinstance(value, str):
+            shell = shell.replace(f"{{params.{name}}}", value)
+    given = set(re.findall(r"--(?:in|out) ([A-Za-z_][A-Za-z0-9_/]*)=", shell))
+    args = _signature(stage)
+    positional = args.posonlyargs + args.args
+    defaults = [None] * (len(positional) - len(args.defaults)) + list(args.defaults)
+    named = {a.arg for a in positional + args.kwonlyargs}
+    required = {a.arg for a, d in zip(positional, defaults) if d is None} | {
+        a.arg for a, d in zip(args.kwonlyargs, args.kw_defaults) if d is None}
+    required -= {"cfg", "log", *st.ids, *(k for k, _ in st.fixed)}
+    if args.vararg is not None:  # bare paths fill the leading positional parameters
+        required -= {a.arg for a in positional}
+    unknown = sorted(given - named) if args.kwarg is None else []
+    missing = sorted(required - given)
+    if unknown or missing:
+        raise StageError(f"rule {stage}: its flowmo call " + "; ".join(
+            part for part in (f"passes {', '.join(unknown)}, which {st.function} does not take" if unknown else "",
+                              f"lacks {', '.join(missing)}" if missing else "") if part))
