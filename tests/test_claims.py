@@ -23,8 +23,13 @@ from flowmo.io import write_csv
 from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_METHODS, PAPER_MODELS
 from flowmo.paper import values as P
 
+#: The paper and default profiles, with 400 bootstrap resamples and permutations instead of 1,000: the planted
+#: effects are far from every threshold, and a p value still resolves to 1 / 401, well below the 2.5 % a verdict
+#: needs; the profile is the paper's all the same (the resample count is in no claim's protocol).
 PAPER_CFG = profile("paper")
 DEFAULT_CFG = profile("default")
+for _cfg in (PAPER_CFG, DEFAULT_CFG):
+    _cfg["eval"]["bootstrap"] = 400
 N_WINDOWS, N_EPISODES, H = 480, 96, 60
 #: The paper's prediction numbers, as planted (the comparison models' other values: clearly worse).
 PREDICTION = {"flowmo": {"pos@20": 0.151, "pos@60": 0.344, "heading@60": 0.110},

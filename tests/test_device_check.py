@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from flowmo.config import REPO_ROOT
-from flowmo.names import MODELS
+from flowmo.names import BOATS, FLOW_FAMILIES, MODELS, TASKS
 
 SCRIPT = REPO_ROOT / "benchmarks" / "device_check.sh"
 
@@ -42,7 +42,8 @@ def test_the_device_check_runs_on_cpu_at_tiny_sizes(tmp_path):
     assert s["projection"]["total_fp32_hours"] > 0
     assert s["startup"]["wall_s"] > 0 and "note" in s["side_by_side"]
     one = s["gpu_profile"]["1 GPU"]
-    assert s["gpu_profile"]["gpu_jobs"] == 4 * (2 + 80) and one["hours"] >= one["gpu_jobs_hours"] > 0
+    cells = len(BOATS) * len(TASKS) * len(FLOW_FAMILIES)  # the paper's grid, per learned method
+    assert s["gpu_profile"]["gpu_jobs"] == len(MODELS) * (2 + cells) and one["hours"] >= one["gpu_jobs_hours"] > 0
 
 
 def test_longest_first_scheduling_of_gpu_jobs():
