@@ -487,6 +487,10 @@ def test_a_second_seed_that_disagrees_widens_the_intervals_and_unsettles_the_cla
     assert width(disagree["lowest_pos60"]) > 5 * width(agree["lowest_pos60"]), "the seeds' spread widens it"
     assert disagree["lowest_pos60"]["verdict"] == "inconclusive"
     assert disagree["lowest_pos20"]["verdict"] == "reproduced", "the seeds agree at h = 20"
+    los = [i for i in one if any(i in (f"flow_sensitive_{m}", *(f"table1_{m}_{b}_{q}" for b in BOATS
+                                                                   for q in QUANTITIES)) for m in LOS_METHODS)]
+    assert len(los) == len(LOS_METHODS) * (1 + len(BOATS) * len(QUANTITIES))
+    assert all(agree[i] == one[i] for i in los), "a LOS reference's rows rest on its one run, whatever the seeds"
     inputs = planted(tmp_path / "lacking")
     with pytest.raises(FigureError, match="training seed 1 has no ablation_errors, plan_episodes"):
         write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs,

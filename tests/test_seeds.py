@@ -50,7 +50,8 @@ def test_two_training_seeds_run_end_to_end_and_leave_seed_zero_as_the_one_seed_r
         (wd / "results" / "plan" / "episodes.csv").read_text().count("\n"), "seed 1 plans the same grid"
     claims = (wd / "results" / "claims.md").read_text()
     assert claims.startswith("# Claims (profile: custom; 2 training seeds): ")
-    assert "2 training seeds (0, 1): every bootstrap interval resamples the seeds" in claims
+    assert "2 training seeds (0, 1): every bootstrap interval of a learned model or planner resamples the seeds" \
+        in claims
     # seed 0's files are the one-seed run's, byte for byte; only what pools the seeds differs
     one, both = outputs(quick_workdir), outputs(wd)
     same = [k for k in one if not k.startswith(POOLED)]

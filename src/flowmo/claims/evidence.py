@@ -138,29 +138,44 @@ class Evidence:
             out["draws"][b] = stratified_draws(cells, n_boot, seed, for_train_seed(train_seed, "claims", "plan", b))
         return out
 
+    def runs_of(self, m: str) -> list[dict]:
+        """The runs a method's statistics rest on: every seed's for a learned planner; seed 0's alone for a LOS
+        reference, which no training touches (its cells are the same files for every seed: counting them once
+        per seed would count the same episodes several times)."""
+        return self.runs if m in MODELS else self.runs[:1]
+
     def _pool_plan(self):
-        """Every seed's planning episodes one after another: ``plan``, ``grid``, ``cells``, ``family_of``,
-        ``task_of`` (a cell and a task told apart by seed where there are several)."""
+        """Each method's planning episodes over its runs (``runs_of``), one seed after another: ``plan``, and for
+        a learned planner and a LOS reference (``kind``: "learned", "los") the ``grid`` keys, ``cells``,
+        ``family_of`` and ``task_of`` labels (a cell and a task told apart by seed where there are several)."""
         self.plan, self.grid, self.cells, self.family_of, self.task_of = {}, {}, {}, {}, {}
         self._flow_tests = {}
-        several = len(self.runs) > 1
         for b in BOATS:
             for r in self.runs[1:]:
                 if r["grid"][b] != self.runs[0]["grid"][b]:
                     raise FigureError(f"training seed {r['seed']}'s {b} planning episodes are not seed 0's")
-            self.grid[b] = [k for r in self.runs for k in r["grid"][b]]
-            tag = [f"{r['seed']}/" if several else "" for r in self.runs for _ in r["grid"][b]]
-            self.cells[b] = np.array([f"{g}{t}/{f}" for g, (t, f, _) in zip(tag, self.grid[b])])
-            self.task_of[b] = np.array([f"{g}{t}" for g, (t, _, _) in zip(tag, self.grid[b])])
-            self.family_of[b] = np.array([f for _, f, _ in self.grid[b]])
+            for kind, runs in (("learned", self.runs), ("los", self.runs[:1])):
+                keys = self.grid[(kind, b)] = [k for r in runs for k in r["grid"][b]]
+                tag = [f"{r['seed']}/" if len(runs) > 1 else "" for r in runs for _ in r["grid"][b]]
+                self.cells[(kind, b)] = np.array([f"{g}{t}/{f}" for g, (t, f, _) in zip(tag, keys)])
+                self.task_of[(kind, b)] = np.array([f"{g}{t}" for g, (t, _, _) in zip(tag, keys)])
+                self.family_of[(kind, b)] = np.array([f for _, f, _ in keys])
         for key in self.runs[0]["plan"]:
-            self.plan[key] = {q: np.concatenate([r["plan"][key][q] for r in self.runs])
+            self.plan[key] = {q: np.concatenate([r["plan"][key][q] for r in self.runs_of(key[0])])
                               for q in self.runs[0]["plan"][key]}
 
-    def _across(self, per_run: Callable[[dict], Boot]) -> Boot:
-        """A statistic over the training seeds (``two_level``): the one seed's own where there is one."""
-        stats = [per_run(r) for r in self.runs]
-        return Boot(*two_level([x.point for x in stats], [x.boot for x in stats], self.seed_counts))
+    @staticmethod
+    def kind(m: str) -> str:
+        """"learned" or "los": which of ``grid``, ``cells``, ``family_of`` and ``task_of`` a method's episodes take."""
+        return "learned" if m in MODELS else "los"
+
+    def _across(self, per_run: Callable[[dict], Boot], m: str | None = None) -> Boot:
+        """A statistic over the training seeds (``two_level``): the one seed's own where there is one, and seed
+        0's for a LOS reference ``m`` (``runs_of``)."""
+        runs = self.runs if m is None else self.runs_of(m)
+        stats = [per_run(r) for r in runs]
+        return Boot(*two_level([x.point for x in stats], [x.boot for x in stats],
+                               self.seed_counts if len(runs) > 1 else None))
 
     # prediction and ablations: mean error at a horizon, over the shared windows
     @staticmethod
@@ -188,7 +203,7 @@ class Evidence:
     # planning: a method's quantity on one boat, over the shared episodes
     def quantity(self, m: str, b: str, q: str) -> Boot:
         """Success in %, final distance over all episodes, energy and steps over successful episodes."""
-        return self._across(lambda r: self._quantity(r, m, b, q))
+        return self._across(lambda r: self._quantity(r, m, b, q), m)
 
     @staticmethod
     def _quantity(run, m: str, b: str, q: str) -> Boot:
@@ -206,12 +221,12 @@ class Evidence:
             n = sum(len(r["plan"][(m, b)]["success"]) for b in BOATS)
             return Boot(100 * sum(r["plan"][(m, b)]["success"].sum() for b in BOATS) / n,
                         100 * sum(r["draws"][b] @ r["plan"][(m, b)]["success"] for b in BOATS) / n)
-        return self._across(one)
+        return self._across(one, m)
 
     def success_rate(self, m: str, boats=BOATS) -> Est:
         """Success % of ``m`` over ``boats``' episodes: its Wilson interval with one seed; with several, the
         two-level bootstrap (a Wilson interval on the pooled episodes would ignore the seeds' spread)."""
-        if len(self.runs) > 1:
+        if len(self.runs_of(m)) > 1:
             return (self.quantity(m, boats[0], "success_pct") if len(boats) == 1 else self.success_both(m)).est()
         k = int(sum(self.plan[(m, b)]["success"].sum() for b in boats))
         return self.wilson(k, sum(len(self.plan[(m, b)]["success"]) for b in boats))
@@ -224,7 +239,7 @@ class Evidence:
             point = 100 * (1 - (s @ one_hot) / size)
             boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
             return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
-        return self._across(one)
+        return self._across(one, m)
 
     @staticmethod
     def _families(run, b) -> np.ndarray:
@@ -243,18 +258,19 @@ class Evidence:
             point = 1e4 * family_variance(s, family, cells)
             boot = 1e4 * family_variance(s, family, cells, r["draws"][b])
             return Boot(point, boot - (boot.mean() - point))
-        return self._across(one)
+        return self._across(one, m)
 
     def flow_tests(self, m: str) -> dict:
         """The flow-sensitivity tests of method ``m``: twin against triangle (``boat_dispersion_test``) and each
         boat's family effect (``family_effect_test``), as many permutations as bootstrap resamples, on every
-        seed's episodes (permuted within a seed's cells and tasks)."""
+        seed's episodes (permuted within a seed's cells and tasks; seed 0's alone for a LOS reference)."""
         if m not in self._flow_tests:
-            if self.grid["twin"] != self.grid["triangle"]:
+            k = self.kind(m)
+            if self.grid[(k, "twin")] != self.grid[(k, "triangle")]:
                 raise FigureError("the twin and the triangle did not meet the same grid of tasks, families and "
                                   "episodes: their flow sensitivity cannot be compared")
             n, seed = int(self.cfg["eval"]["bootstrap"]), self.cfg["seed"]
-            family, cells, task = self.family_of["twin"], self.cells["twin"], self.task_of["twin"]
+            family, cells, task = self.family_of[(k, "twin")], self.cells[(k, "twin")], self.task_of[(k, "twin")]
             out = {"boats": boat_dispersion_test(self.plan[(m, "twin")]["success"],
                                                  self.plan[(m, "triangle")]["success"], family, cells, n,
                                                  rng_for(seed, "permutation", "claims", "flow_sensitivity", m))}
@@ -282,7 +298,7 @@ class Evidence:
             w = np.concatenate([r["draws"][b] for b in boats], axis=1)
             return Boot(slope(np.ones_like(x), y), slope(w, y))
 
-        return self._across(one)
+        return self._across(one, m)
 
     def wilson(self, successes, n) -> Est:
         lo, hi = wilson(successes, n)

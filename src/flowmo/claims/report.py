@@ -59,9 +59,11 @@ def seeds_sentence(seeds: list[int]) -> str:
     if len(seeds) == 1:
         return ("One training seed (train.seeds: [0]): the intervals cover the test and planning episodes, not "
                 "training; config/seeds.yaml trains three.")
-    return (f"{len(seeds)} training seeds ({', '.join(map(str, seeds))}): every bootstrap interval resamples the "
-            "seeds, then the episodes within each seed; Table 1's success rates take that bootstrap in place of "
-            "Wilson's, and the permutation and McNemar tests and the figures' cells pool the seeds' episodes.")
+    return (f"{len(seeds)} training seeds ({', '.join(map(str, seeds))}): every bootstrap interval of a learned "
+            "model or planner resamples the seeds, then the episodes within each seed; the learned planners' "
+            "success rates in Table 1 take that bootstrap in place of Wilson's, and their permutation and McNemar "
+            "tests and figure cells pool the seeds' episodes. The LOS references, which no training touches, rest "
+            "on their one run.")
 
 
 def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
@@ -123,7 +125,8 @@ def figure_cells(ev: Evidence) -> list[str]:
     The paper prints neither as numbers, so they are reported, not judged."""
     out = ["## The figures' cells (reported, not judged: the paper prints no numbers for them)", ""]
     if len(ev.seeds) > 1:
-        out += [f"Each cell's episodes pooled over the {len(ev.seeds)} training seeds (n counts them all).", ""]
+        out += [f"A learned planner's episodes pooled over the {len(ev.seeds)} training seeds (n counts them all); a "
+                "LOS reference's once, as no training touches it.", ""]
 
     def cell(ok) -> str:
         k, n = int(ok.sum()), len(ok)
@@ -133,11 +136,11 @@ def figure_cells(ev: Evidence) -> list[str]:
             ("Per-task success % of the learned planners (Figure 3B/C)", PAPER_MODELS, 0, lambda s: s),
             ("Failure % per flow family (the heatmap, Figure 4)", PAPER_METHODS, 1, lambda s: 1 - s)):
         for b in BOATS:
-            levels = list(dict.fromkeys(k[by] for k in ev.grid[b]))
+            levels = list(dict.fromkeys(k[by] for k in ev.grid[("learned", b)]))
             out += [f"### {title}: {b}", "", "| method | " + " | ".join(levels) + " |",
                     "|---|" + "---|" * len(levels)]
-            group = np.array([k[by] for k in ev.grid[b]])
             for m in methods:
+                group = np.array([k[by] for k in ev.grid[(ev.kind(m), b)]])
                 s = rate(ev.plan[(m, b)]["success"])
                 out.append(f"| {LABELS[m]} | " + " | ".join(cell(s[group == v]) for v in levels) + " |")
             out.append("")
