@@ -45,8 +45,9 @@ class Evidence:
     With several training seeds (``replicates``: {seed: {"errors": {model: file}, "ablation_errors": file,
     "plan_episodes": file}} beside seed 0's files) every statistic is computed on each seed's run and combined
     by the two-level bootstrap (``flowmo.stats.two_level``): resampled seeds, then each drawn seed's own
-    episode resample. Rates, the flow-sensitivity tests and McNemar's tests pool the seeds' episodes (cells and
-    tasks told apart by seed). With seed 0 alone every number is the one-seed run's, unchanged.
+    episode resample. A learned planner's rates, flow-sensitivity tests and McNemar's tests pool its seeds'
+    episodes (cells and tasks told apart by seed); a LOS reference, which no training touches, rests on seed 0's
+    run alone (``runs_of``). With seed 0 alone every number is the one-seed run's, unchanged.
     """
 
     def __init__(self, cfg, errors: dict, ablation_errors, probes, plan_episodes, params, train_data, test_data,
