@@ -85,7 +85,9 @@ def test_the_numbers_in_the_pdf_are_the_runs(paper):
     assert {"GainSentence", "HeadingTrend", "HighestSuccess", "TrainEpisodes", "TrainDevice"} <= plain
     missing = {m: values[m] for m in plain if printed(values[m]) not in flat and printed(values[m]) not in joined}
     assert not missing, f"macro values not found in the PDF's text: {missing}"
+    # the banner tallies claims.csv, as claims.md's first line does, without the count of training seeds
     claims = (workdir / "results" / "claims.md").read_text().splitlines()[0].lstrip("# ")
+    claims = claims.replace("; 1 training seed)", ")")
     assert "Builtfromthetestprofile" in joined and claims.replace(" ", "") in joined, "page 1's banner with its claims"
 
 

@@ -58,6 +58,13 @@ def plan_cells(pattern, methods=METHODS):
     return expand(pattern, method=methods, boat=BOATS, task=config["plan"]["tasks"], flow=config["plan"]["flows"])
 
 
+def seed_cells(wildcards):
+    """The grid's cells as a training seed meets them: its own learned cells, the one run of the LOS cells."""
+    return plan_cells(f"{wildcards.seed_dir}/plan/{PLAN_CELL}.csv", MODELS) + plan_cells(
+        f"results/plan/{PLAN_CELL}.csv", LOS_METHODS
+    )
+
+
 # ---- tables, figures, paper ---------------------------------------------------
 FIGURE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("fig_")]
 TABLE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("tab_")]

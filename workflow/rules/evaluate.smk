@@ -64,14 +64,17 @@ rule ablation:
         "--out errors={output.errors} --threads {threads} > {log} 2>&1"
 
 
-# Seed 0's models (the tables' and the paper's); the probes take every seed's, keyed name or name/seed.
+# Seed 0's models (the tables' and the paper's); the probes take every seed's, keyed name or name/seed
+# (flowmo.probes.seed_files), and as inputs name_seed<s>.
 MODEL_FILES = {m: f"results/models/{m}.pt" for m in MODELS}
-PROBE_MODELS = {**MODEL_FILES, **{f"{m}/{s}": f"{seed_dir(s)}/models/{m}.pt" for s in EXTRA_SEEDS for m in MODELS}}
+EXTRA_MODEL_FILES = {(m, s): f"{seed_dir(s)}/models/{m}.pt" for s in EXTRA_SEEDS for m in MODELS}
+PROBE_MODELS = {**MODEL_FILES, **{f"{m}/{s}": path for (m, s), path in EXTRA_MODEL_FILES.items()}}
 
 
 rule probes:
     input:
-        **{key.replace("/", "_seed"): path for key, path in PROBE_MODELS.items()},
+        **MODEL_FILES,
+        **{f"{m}_seed{s}": path for (m, s), path in EXTRA_MODEL_FILES.items()},
         data="results/data/test",
     output:
         "results/eval/probes.csv",

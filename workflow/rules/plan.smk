@@ -49,13 +49,6 @@ rule plan_cell_los:
         "> {log} 2>&1"
 
 
-def seed_cells(wildcards):
-    """The grid's cells as a training seed meets them: its own learned cells, the one run of the LOS cells."""
-    return plan_cells(f"{wildcards.seed_dir}/plan/{PLAN_CELL}.csv", MODELS) + plan_cells(
-        f"results/plan/{PLAN_CELL}.csv", LOS_METHODS
-    )
-
-
 rule summarize_plan:
     input:
         seed_cells,
