@@ -9,21 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from flowmo.claims.verdicts import NEAR_ZERO, POSITIVE_CONTROL, Value
-from flowmo.names import (
-    BOATS,
-    LABELS,
-    LOS_METHODS,
-    PAPER_METHODS,
-    PAPER_MODELS,
-)
+from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_METHODS, PAPER_MODELS
 from flowmo.paper import values as P
-from flowmo.stats import (
-    Boot,
-    Est,
-    gain_pct,
-    least,
-    most,
-)
+from flowmo.stats import Boot, Est, gain_pct, least, most
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ make the intervals (``flowmo.claims``)."""
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -108,11 +109,12 @@ class Evidence:
     @staticmethod
     def _read_plan(path, n_boot, seed, train_seed=0) -> dict:
         """One seed's planning episodes: {"plan": {(method, boat): arrays}, "grid": {boat: [(task, family,
-        episode)]}, "draws": {boat: its stratified resamples}}."""
+        episode)]}, and per boat the episodes' "family" and "cell" labels, the "families" present as indicator
+        columns and the "draws" of its stratified resamples}."""
         from flowmo.plan.cell import CSV_COLUMNS
 
         rows = read_csv(path, CSV_COLUMNS)
-        out = {"plan": {}, "grid": {}, "draws": {}}
+        out = {"plan": {}, "grid": {}, "family": {}, "cell": {}, "families": {}, "draws": {}}
         for b in BOATS:
             by_method = {}
             for r in rows:
@@ -135,7 +137,10 @@ class Evidence:
                                        **{q: np.array([float(r[q]) for r in got])
                                           for q in ("final_distance", "energy", "steps")}}
             out["grid"][b] = keys
-            cells = np.array([f"{t}/{f}" for t, f, _ in keys])
+            family = out["family"][b] = np.array([f for _, f, _ in keys])
+            cells = out["cell"][b] = np.array([f"{t}/{f}" for t, f, _ in keys])
+            present = [f for f in FLOW_FAMILIES if (family == f).any()]
+            out["families"][b] = (family[:, None] == np.array(present)[None, :]).astype(np.float64)
             out["draws"][b] = stratified_draws(cells, n_boot, seed, for_train_seed(train_seed, "claims", "plan", b))
         return out
 
@@ -235,18 +240,12 @@ class Evidence:
     def flow_spread(self, m: str, b: str) -> Boot:
         """Max minus min failure % across the flow families (the heatmap row's range)."""
         def one(r):
-            s, w, one_hot = r["plan"][(m, b)]["success"], r["draws"][b], self._families(r, b)
+            s, w, one_hot = r["plan"][(m, b)]["success"], r["draws"][b], r["families"][b]
             size = one_hot.sum(axis=0)
             point = 100 * (1 - (s @ one_hot) / size)
             boot = 100 * (1 - (w @ (s[:, None] * one_hot)) / size)
             return Boot(point.max() - point.min(), boot.max(axis=1) - boot.min(axis=1))
         return self._across(one, m)
-
-    @staticmethod
-    def _families(run, b) -> np.ndarray:
-        family = np.array([f for _, f, _ in run["grid"][b]])
-        present = [f for f in FLOW_FAMILIES if (family == f).any()]
-        return (family[:, None] == np.array(present)[None, :]).astype(np.float64)
 
     def flow_variance(self, m: str, b: str) -> Boot:
         """The between-family variance of success in points^2, binomial noise removed (``family_variance``),
@@ -254,8 +253,7 @@ class Evidence:
         bias: resampled within a cell, an episode repeats, so a replicate's noise term averages (n - 1) / n of
         the estimate's and the replicates centre on the uncorrected variance instead of the estimate."""
         def one(r):
-            s, keys = r["plan"][(m, b)]["success"], r["grid"][b]
-            family, cells = np.array([f for _, f, _ in keys]), np.array([f"{t}/{f}" for t, f, _ in keys])
+            s, family, cells = r["plan"][(m, b)]["success"], r["family"][b], r["cell"][b]
             point = 1e4 * family_variance(s, family, cells)
             boot = 1e4 * family_variance(s, family, cells, r["draws"][b])
             return Boot(point, boot - (boot.mean() - point))
@@ -340,9 +338,8 @@ def seed_sources(files: dict) -> tuple[dict, dict]:
     and ``seed<s>_plan_episodes`` for training seed s."""
     errors, replicates = {}, {}
     for key, path in files.items():
-        seed, rest = 0, key
-        if key.startswith("seed") and "_" in key and key[4:key.index("_")].isdigit():
-            seed, rest = int(key[4:key.index("_")]), key[key.index("_") + 1:]
+        tagged = re.fullmatch(r"seed(\d+)_(.+)", key)
+        seed, rest = (int(tagged[1]), tagged[2]) if tagged else (0, key)
         model = rest.removeprefix("prediction_")
         if seed == 0 and model in MODELS and rest != model:
             errors[model] = path

@@ -19,15 +19,8 @@ from flowmo.claims.verdicts import (
 )
 from flowmo.config import REPO_ROOT, load
 from flowmo.io import atomic_write_text, write_csv
-from flowmo.names import (
-    BOATS,
-    LABELS,
-    PAPER_METHODS,
-    PAPER_MODELS,
-)
-from flowmo.stats import (
-    Boot,
-)
+from flowmo.names import BOATS, LABELS, PAPER_METHODS, PAPER_MODELS
+from flowmo.stats import Boot
 
 
 def judge(ev: Evidence, paper_cfg: dict) -> list[dict]:

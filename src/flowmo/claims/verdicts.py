@@ -8,9 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flowmo.config import REPO_ROOT, load
-from flowmo.stats import (
-    Est,
-)
+from flowmo.stats import Est
 
 #: Tolerance of each kind of value: (tolerance, relative?, far, why). ``far``: how many tolerances away a value
 #: must lie, its whole interval beyond them, for its magnitude to be "far outside" (a significant effect then

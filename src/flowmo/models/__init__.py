@@ -9,8 +9,7 @@ from __future__ import annotations
 import importlib
 
 from flowmo.models.base import WorldModel, n_params
-from flowmo.names import LABELS as NAMES_LABELS
-from flowmo.names import MODEL_REGISTRY, MODELS
+from flowmo.names import LABELS, MODEL_REGISTRY, MODELS
 
 
 def _class(spec: str) -> type[WorldModel]:
@@ -19,7 +18,6 @@ def _class(spec: str) -> type[WorldModel]:
 
 
 CLASSES = {m: _class(e.cls) for m, e in MODEL_REGISTRY.items()}
-LABELS = {m: NAMES_LABELS[m] for m in MODELS}
 #: Parameter counts reported by the paper (its four models).
 PAPER_PARAMS = {m: e.paper_params for m, e in MODEL_REGISTRY.items() if e.paper_params is not None}
 
