@@ -153,13 +153,13 @@ def test_qualitative_rollouts_from_cell_trajectories(tmp_path):
 
 
 def test_small_tables(results, tmp_path):
-    from flowmo.figures import ablation_table, params_table, probe_table
+    from flowmo.figures import ablation_table, params_table, probes_table
 
     ablation_table.build(results["ablation"], tmp_path / "a.tex", tmp_path / "a.csv", tmp_path / "a.md")
     rows = list(csv.reader(open(tmp_path / "a.csv")))
     assert [r[0] for r in rows[1:]] == ["Inferred context", "Zero context", "Shuffled context"]
     assert rows[3][1] == "0.560" and rows[3][3] == "1.100"
-    probe_table.build(results["probes"], tmp_path / "p.tex", tmp_path / "p.csv", tmp_path / "p.md")
+    probes_table.build(results["probes"], tmp_path / "p.tex", tmp_path / "p.csv", tmp_path / "p.md")
     rows = list(csv.reader(open(tmp_path / "p.csv")))
     assert rows[1][:2] == ["FlowMo-WM", "z"] and ["FlowMo-WM", "z+c", "0.667", "0.010", "-0.020"] in rows
     params_table.build(results["params"], tmp_path / "pa.tex", tmp_path / "pa.md")

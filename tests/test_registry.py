@@ -110,12 +110,47 @@ def test_a_rules_call_is_checked_against_its_stage_function_when_the_workflow_is
     check_call("claims", "flowmo claims {params.ins} --out csv=a --out md=b",
                {"ins": "--in ablation_errors=x --in probes=x --in plan_episodes=x --in params=x --in train_data=x "
                        "--in test_data=x --in flow_strength=x --in prediction_flowmo=x"})  # **runs: any other key
-    # a rule file with a misspelt key stops the workflow before any job, naming the rule
+    # a misspelt key in the figures' list stops the workflow before any job, naming the rule and the figure
     repo = checkout_copy(tmp_path / "checkout")
-    smk = repo / "workflow" / "rules" / "figures.smk"
-    smk.write_text(smk.read_text().replace("--in calibration={input.calibration}", "--in calib={input.calibration}"))
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(repo / "workflow" / "Snakefile"), "-d",
-                           str(tmp_path), "-n", "all", "--cores", "1"], capture_output=True, text=True,
-                          env=dict(os.environ, PYTHONPATH=str(repo / "src")))
+    table = repo / "src" / "flowmo" / "figures" / "__init__.py"
+    table.write_text(table.read_text().replace('{"calibration": ', '{"calib": '))
+    proc = _dry_run(repo, tmp_path)
     assert proc.returncode != 0
-    assert "rule fig_los_calibration: its flowmo call passes calib" in proc.stdout + proc.stderr
+    assert "rule figure, fig_los_calibration: its flowmo call passes calib" in proc.stdout + proc.stderr
+
+
+def _dry_run(repo, workdir, *args):
+    return subprocess.run([sys.executable, "-m", "snakemake", "-s", str(repo / "workflow" / "Snakefile"), "-d",
+                           str(workdir), "-n", "all", "--cores", "1", *args], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(repo / "src")))
+
+
+#: A figure of its own: every learned method's whole-grid success, one bar each.
+TOY_FIGURE = '''"""A toy figure: each method's success over the whole grid."""
+
+from flowmo.figures.common import read_csv, save_figure, setup_matplotlib
+
+
+def build(summary, pdf, png) -> None:
+    rows = [r for r in read_csv(summary, ("method", "task", "flow", "success_pct")) if r["task"] == r["flow"] == "all"]
+    plt = setup_matplotlib()
+    fig, ax = plt.subplots()
+    ax.bar(range(len(rows)), [float(r["success_pct"]) for r in rows])
+    save_figure(fig, pdf, png)
+'''
+
+
+def test_a_figure_is_its_module_and_one_entry_of_the_figures_list(tmp_path):
+    """Added to a copy of the checkout as a module and one ``FIGURES`` entry, a figure is a stage, a verb and a
+    target of ``all``, its call checked and made from the entry's inputs."""
+    repo = checkout_copy(tmp_path / "checkout")
+    (repo / "src/flowmo/figures/toy_success.py").write_text(TOY_FIGURE)
+    table = repo / "src/flowmo/figures/__init__.py"
+    text = table.read_text()
+    entry = 'FIGURES["toy_success"] = Output("toy figure", {"summary": SUMMARY}, "Each method\'s success.")\n'
+    table.write_text(text.replace("\nTABLES = {", f"\n{entry}\nTABLES = {{"))
+    proc = _dry_run(repo, tmp_path, "-p")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "figures/toy_success.png" in proc.stdout and "wildcards: figure=toy_success" in proc.stdout
+    assert "flowmo fig-toy-success --in summary=results/plan/summary.csv --out pdf=figures/toy_success.pdf" \
+        in proc.stdout

@@ -1,6 +1,7 @@
 """End-to-end runs of the workflow on the test profile."""
 
 import csv
+import re
 import shutil
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from flowmo.claims.catalogue import claims as claims_catalogue
 from flowmo.claims.verdicts import VERDICTS
 from flowmo.config import REPO_ROOT
 from flowmo.data import generate_dataset, load_dataset
+from flowmo.figures import FIGURES, TABLES
 from flowmo.models import MODELS
 from flowmo.names import LOS_METHODS
 
@@ -43,13 +45,20 @@ def test_workflow_output_equals_the_command_run_by_hand(workdir, tmp_path):
 
 
 def planned(workdir, profile) -> dict:
-    """{rule name: job count} of the jobs a dry run would execute (from its job-stats table)."""
+    """{job kind: count} of the jobs a dry run would execute: a rule's name, or for the figure and table rules
+    the stage of the job's figure or table (``fig_<figure>``, ``tab_<table>``)."""
     out = snakemake(workdir, "-n", "all", "--configfile", str(profile)).stdout
     if "Nothing to be done" in out:
         return {}
-    table = out.split("Job stats:")[1].split("\n\n")[0].splitlines()[3:]
-    rows = [line.split() for line in table if line.strip() and not line.startswith("total")]
-    return {r[0]: int(r[1]) for r in rows}
+    got: dict = {}
+    for block in out.split("\nrule ")[1:]:
+        rule = block.split(":", 1)[0]
+        wildcards = re.search(r"^ +wildcards: (.*)$", block, re.M)
+        given = dict(w.split("=", 1) for w in wildcards.group(1).split(", ")) if wildcards else {}
+        kind = f"fig_{given['figure']}" if rule == "figure" else f"tab_{given['table']}" if "table" in given \
+            and rule.startswith("table") else rule
+        got[kind] = got.get(kind, 0) + 1
+    return got
 
 
 def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(workdir, tmp_path):
@@ -149,12 +158,10 @@ def test_planning_grid_outputs(workdir):
 
 def test_tables_figures_numbers_and_claims(workdir):
 
-    names = ("prediction_success", "failure_by_flow", "qualitative_rollouts", "experimental_setup", "architecture",
-             "los_calibration")
-    for name in names:
+    for name in FIGURES:
         assert (workdir / "figures" / f"{name}.pdf").read_bytes()[:4] == b"%PDF"
         assert (workdir / "figures" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
-    for table in ("planning", "ablation", "probes", "params"):
+    for table in TABLES:
         assert (workdir / "results" / "tables" / f"{table}.tex").read_text().startswith("\\begin{tabular}")
     numbers = (workdir / "paper" / "generated" / "numbers.tex").read_text()
     assert "\\newcommand{\\PosTwentyFlowmo}" in numbers and "\\newcommand{\\PlanFlowmoSuccesses}" in numbers
@@ -166,11 +173,12 @@ def test_tables_figures_numbers_and_claims(workdir):
     assert "\\newcommand{\\ProfileBanner}{\\noindent\\fbox" in numbers and "Built from the test profile" in numbers
     proc = snakemake(workdir, "--report", "results/report.html", "--configfile", str(TEST_PROFILE))
     html = (workdir / "results" / "report.html").read_text()
-    assert "failure_by_flow.png" in html and "planning.tex" in html and "claims.md" in html, proc.stderr[-2000:]
+    assert all(f in html for f in ("failure_by_flow.png", "planning.csv", "params.md", "claims.md")), \
+        proc.stderr[-2000:]
     # rebuilding a figure from the same results gives the same bytes; its module is an input
     before = {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in ("failure_by_flow", "architecture")}
-    snakemake(workdir, "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile", str(TEST_PROFILE),
-              "--forcerun", "fig_failure_by_flow", "fig_architecture")
+    snakemake(workdir, "--force", "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile",
+              str(TEST_PROFILE))
     assert before == {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in before}
     # an edit of the figure's code (snakemake compares checksums, so a touch alone is not an edit), made in the
     # copy of the checkout that the workdir's run came from (never in the checkout itself)

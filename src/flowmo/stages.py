@@ -19,6 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from flowmo.errors import FlowmoError
+from flowmo.figures import FIGURES
+from flowmo.figures import entries as figure_entries
+from flowmo.figures import module as figure_module
 from flowmo.names import BOATS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
 
 #: The choices of each identity a stage can take (its wildcards). ``train_seed`` is one of ``train.seeds``: any
@@ -29,7 +32,7 @@ IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS, "boat": BOATS
 #: training seed reruns nothing of the others.
 RUN_KEYS = ("train.seeds",)
 
-ARCHITECTURE = ("models.encoder_channels", "models.head_hidden", "models.{model}")
+ARCHITECTURE = FIGURES["architecture"].sections
 TRAINING = ("seed", "render", "windows", *ARCHITECTURE, "train")
 EVALUATION = (*TRAINING, "eval")
 
@@ -79,22 +82,9 @@ STAGES = {
     "failure_by_strength": Stage("flowmo.plan.calibration:write_failure_by_strength",
                                  "every method's failure against flow strength relative to the boat's authority",
                                  ("seed", "sim", "plan.episodes")),
-    "tab_planning": Stage("flowmo.figures.planning_table:build", "the planning table (Table 1)"),
-    "tab_ablation": Stage("flowmo.figures.ablation_table:build", "the context-ablation table"),
-    "tab_probes": Stage("flowmo.figures.probe_table:build", "the probe table"),
-    "tab_params": Stage("flowmo.figures.params_table:build", "the parameter-count table"),
-    "fig_prediction_success": Stage("flowmo.figures.prediction_success:build", "prediction and success figure"),
-    "fig_failure_by_flow": Stage("flowmo.figures.failure_by_flow:build", "failure-by-flow heatmaps"),
-    "fig_los_calibration": Stage("flowmo.figures.los_calibration:build",
-                                 "supplementary figure: the LOS references against the paper's"),
-    "fig_failure_by_strength": Stage("flowmo.figures.failure_by_strength:build",
-                                     "supplementary figure: every method's failure against flow strength"),
-    "fig_qualitative_rollouts": Stage("flowmo.figures.qualitative_rollouts:build", "qualitative rollouts figure",
-                                      ("seed", "sim", "plan.flows")),
-    "fig_experimental_setup": Stage("flowmo.figures.experimental_setup:build", "experimental-setup figure",
-                                    ("seed", "sim")),
-    "fig_architecture": Stage("flowmo.figures.architecture:build", "architecture figure", ARCHITECTURE,
-                              fixed=(("model", "flowmo"),), torch=True),
+    # every table and figure of the paper, from their one list (flowmo.figures)
+    **{stage: Stage(f"{figure_module(*stage.split('_', 1))}:build", out.help, out.sections, fixed=out.fixed,
+                    torch=out.torch) for stage, out in figure_entries().items()},
     "paper_numbers": Stage("flowmo.paper.numbers:write_numbers",
                            "every number and directional phrase of the paper as a macro",
                            ("seed", "sim", "data", "render", "windows", "models", "train", "eval", "plan")),
@@ -179,11 +169,12 @@ def _signature(stage: str) -> ast.arguments:
     raise StageError(f"{stage}: {path} has no function {name}")
 
 
-def check_call(stage: str, shell: str, params: dict | None = None) -> None:
+def check_call(stage: str, shell: str, params: dict | None = None, rule: str | None = None) -> None:
     """A rule's ``flowmo`` call against its stage's function, when the workflow is read rather than when the job
     runs: every ``--in KEY=`` and ``--out KEY=`` of the command (``{params.name}`` expanded from ``params``'
     strings) is one of the function's parameters, and every parameter without a default that is not the config,
-    the log, a job identity or a list of bare paths is given. Raises a ``StageError`` naming the rule and keys."""
+    the log, a job identity or a list of bare paths is given. Raises a ``StageError`` naming the rule (``rule``,
+    where it is not the stage's own: the figure and table rules) and the keys."""
     st = STAGES[stage]
     for name, value in (params or {}).items():
         if isinstance(value, str):
@@ -201,6 +192,6 @@ def check_call(stage: str, shell: str, params: dict | None = None) -> None:
     unknown = sorted(given - named) if args.kwarg is None else []
     missing = sorted(required - given)
     if unknown or missing:
-        raise StageError(f"rule {stage}: its flowmo call " + "; ".join(
+        raise StageError(f"rule {stage if rule is None else f'{rule}, {stage}'}: its flowmo call " + "; ".join(
             part for part in (f"passes {', '.join(unknown)}, which {st.function} does not take" if unknown else "",
                               f"lacks {', '.join(missing)}" if missing else "") if part))

@@ -4,6 +4,8 @@ import glob
 import os
 import sys
 
+from flowmo.figures import FIGURES, TABLES
+from flowmo.figures import entries as output_entries, inputs_of as output_files
 from flowmo.config import RUN_CONFIG_VARIABLE, validate as validate_config, write_run_config
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SEED_DIR_PATTERN, SPLITS, TASKS
 from flowmo.names import seed_dir, seed_of
@@ -65,9 +67,19 @@ def seed_cells(wildcards):
     )
 
 
+def seed_claim_inputs(root):
+    """The files of one training seed's run that the claims read: its prediction errors and its planning episodes."""
+    return {
+        **{f"prediction_{m}": f"{root}/eval/errors/{m}.npz" for m in MODELS},
+        "ablation_errors": f"{root}/eval/errors/ablation.npz",
+        "plan_episodes": f"{root}/plan/episodes.csv",
+    }
+
+
 # ---- tables, figures, paper ---------------------------------------------------
-FIGURE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("fig_")]
-TABLE_NAMES = [stage[4:] for stage in STAGES if stage.startswith("tab_")]
+# The figure and table rules take each one's inputs, call and caption from their one list (flowmo.figures).
+FIGURE_NAMES, TABLE_NAMES = list(FIGURES), list(TABLES)
+TABLES_WITH_CSV = [name for name, table in TABLES.items() if "csv" in table.formats]
 PACKAGE = os.path.normpath(os.path.join(workflow.basedir, "..", "src", "flowmo"))
 
 
@@ -83,20 +95,36 @@ def figure_module(stage):
     return os.path.join(PACKAGE, *parts) + ".py"
 
 
-def qualitative_inputs(wildcards=None):
-    """{boat/task: the FlowMo-WM cell trajectories} for the qualitative figure's rows."""
-    from flowmo.figures.qualitative_rollouts import row_flows
-
-    flows = row_flows(config["plan"]["tasks"], config["plan"]["flows"])
-    return {
-        f"{b}/{t}": f"results/plan/flowmo/{b}/{t}/{flows[t]}.trajectories.npz"
-        for b in BOATS
-        for t in config["plan"]["tasks"]
-    }
-
-
 def in_args(inputs: dict) -> str:
     return " ".join(f"--in {k}={v}" for k, v in inputs.items())
+
+
+def output_call(stage, threads=1):
+    """A table's or figure's flowmo call less its outputs: the verb, its inputs, and its torch threads."""
+    torch = f" --threads {threads}" if STAGES[stage].torch else ""
+    return " ".join(part for part in (stage.replace("_", "-"), in_args(output_files(stage, config))) if part) + torch
+
+
+def output_stage(kind, wildcards):
+    """The stage of a figure ("fig") or table ("tab") rule's job: fig_<figure> or tab_<table>."""
+    return f"{kind}_{wildcards.figure if kind == 'fig' else wildcards.table}"
+
+
+def output_inputs(kind):
+    return lambda wildcards: output_files(output_stage(kind, wildcards), config)
+
+
+def output_module(kind):
+    return lambda wildcards: figure_module(output_stage(kind, wildcards))
+
+
+def output_params(kind):
+    """A figure or table rule's params: its call, its report caption, and the config it reads."""
+    return dict(
+        call=lambda wildcards, threads: output_call(output_stage(kind, wildcards), threads),
+        caption=lambda wildcards: output_entries()[output_stage(kind, wildcards)].caption,
+        cfg=lambda wildcards: job_config(config, output_stage(kind, wildcards)),
+    )
 
 
 # The conda environment of every rule, for users on conda (`--sw-deployment-method conda`); generated from

@@ -41,24 +41,14 @@ rule paper_numbers:
 
 
 CLAIM_INPUTS = {
-    **{f"prediction_{m}": f"results/eval/errors/{m}.npz" for m in MODELS},
-    "ablation_errors": "results/eval/errors/ablation.npz",
+    **seed_claim_inputs("results"),
     "probes": "results/eval/probes.csv",
-    "plan_episodes": "results/plan/episodes.csv",
     "flow_strength": "results/plan/flow_strength.csv",
     "params": "results/tables/params.csv",
     "train_data": "results/data/train",
     "test_data": "results/data/test",
-    # every other training seed's errors and planning episodes (seed s: keys prefixed seed<s>_)
-    **{
-        f"seed{s}_{key}": f"{seed_dir(s)}/{path.removeprefix('results/')}"
-        for s in EXTRA_SEEDS
-        for key, path in (
-            *((f"prediction_{m}", f"results/eval/errors/{m}.npz") for m in MODELS),
-            ("ablation_errors", "results/eval/errors/ablation.npz"),
-            ("plan_episodes", "results/plan/episodes.csv"),
-        )
-    },
+    # every other training seed's (seed s: keys prefixed seed<s>_)
+    **{f"seed{s}_{key}": path for s in EXTRA_SEEDS for key, path in seed_claim_inputs(seed_dir(s)).items()},
 }
 
 

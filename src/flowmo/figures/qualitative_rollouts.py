@@ -35,6 +35,13 @@ def row_flows(tasks, flows) -> dict:
     return out
 
 
+def row_inputs(cfg: dict) -> dict:
+    """{``boat/task``: the FlowMo-WM cell's trajectories file} for the figure's rows under the run config."""
+    tasks = cfg["plan"]["tasks"]
+    flows = row_flows(tasks, cfg["plan"]["flows"])
+    return {f"{b}/{t}": f"results/plan/flowmo/{b}/{t}/{flows[t]}.trajectories.npz" for b in BOATS for t in tasks}
+
+
 def chosen_episode(arrays) -> int:
     ok = np.flatnonzero(arrays["success"])
     return int(ok[0]) if ok.size else 0
