@@ -97,7 +97,7 @@ def test_a_fifth_model_runs_through_prediction_planning_tables_numbers_and_claim
         assert (wd / rel).read_bytes() == (quick_workdir / rel).read_bytes(), f"{rel}: the paper's four changed"
 
 
-def test_a_rules_call_is_checked_against_its_stage_function_when_the_workflow_is_read(tmp_path):
+def test_a_rules_call_is_checked_against_its_stage_function():
     from flowmo.stages import StageError, check_call
 
     good = "flowmo fig-failure-by-flow --in summary={input.summary} --out pdf={output.pdf} --out png={output.png}"
@@ -107,10 +107,17 @@ def test_a_rules_call_is_checked_against_its_stage_function_when_the_workflow_is
         check_call("fig_failure_by_flow", good.replace("--in summary=", "--in summry="))
     with pytest.raises(StageError, match="rule tab_params: its flowmo call lacks md"):
         check_call("tab_params", "flowmo tab-params --in params={input.params} --out tex={output.tex}")
+    with pytest.raises(StageError, match="rule table_of_csv, tab_params: its flowmo call passes csv"):
+        check_call("tab_params", "flowmo {params.call} --out tex=a --out csv=b --out md=c",
+                   {"call": "tab-params --in params=x"}, rule="table_of_csv")
     check_call("claims", "flowmo claims {params.ins} --out csv=a --out md=b",
                {"ins": "--in ablation_errors=x --in probes=x --in plan_episodes=x --in params=x --in train_data=x "
                        "--in test_data=x --in flow_strength=x --in prediction_flowmo=x"})  # **runs: any other key
-    # a misspelt key in the figures' list stops the workflow before any job, naming the rule and the figure
+
+
+@pytest.mark.pipeline  # a dry run of the workflow, in a process of its own
+def test_a_misspelt_key_stops_the_workflow_when_it_is_read(tmp_path):
+    """A misspelt key in the figures' list stops the workflow before any job, naming the rule and the figure."""
     repo = checkout_copy(tmp_path / "checkout")
     table = repo / "src" / "flowmo" / "figures" / "__init__.py"
     table.write_text(table.read_text().replace('{"calibration": ', '{"calib": '))
@@ -140,6 +147,7 @@ def build(summary, pdf, png) -> None:
 '''
 
 
+@pytest.mark.pipeline  # a dry run of the workflow, in a process of its own
 def test_a_figure_is_its_module_and_one_entry_of_the_figures_list(tmp_path):
     """Added to a copy of the checkout as a module and one ``FIGURES`` entry, a figure is a stage, a verb and a
     target of ``all``, its call checked and made from the entry's inputs."""

@@ -114,6 +114,7 @@ class Evidence:
         from flowmo.plan.cell import CSV_COLUMNS
 
         rows = read_csv(path, CSV_COLUMNS)
+        task_rank, flow_rank = ({name: i for i, name in enumerate(names)} for names in (TASKS, FLOW_FAMILIES))
         out = {"plan": {}, "grid": {}, "family": {}, "cell": {}, "families": {}, "draws": {}}
         for b in BOATS:
             by_method = {}
@@ -125,8 +126,8 @@ class Evidence:
                 raise FigureError(f"{path}: no {b} episodes of {missing}")
             keys = None
             for m in PAPER_METHODS:
-                got = sorted(by_method[m], key=lambda r: (TASKS.index(r["task"]), FLOW_FAMILIES.index(r["flow"]),
-                                                          int(r["episode"])))
+                got = sorted(by_method[m],
+                             key=lambda r: (task_rank[r["task"]], flow_rank[r["flow"]], int(r["episode"])))
                 k = [(r["task"], r["flow"], int(r["episode"])) for r in got]
                 if keys is None:
                     keys = k

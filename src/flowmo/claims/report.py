@@ -7,17 +7,16 @@ import numpy as np
 from flowmo.claims.catalogue import claims
 from flowmo.claims.evidence import Evidence, seed_sources
 from flowmo.claims.verdicts import (
-    PROFILES,
     VERDICTS,
     choices_sentence,
     comparable,
     magnitude,
+    profile_config,
     profile_name,
     tally,
     value_text,
     verdict,
 )
-from flowmo.config import REPO_ROOT, load
 from flowmo.io import atomic_write_text, write_csv
 from flowmo.names import BOATS, LABELS, PAPER_METHODS, PAPER_MODELS
 from flowmo.stats import Boot
@@ -67,7 +66,7 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
     errors, replicates = seed_sources(runs)
     ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
                   replicates)
-    judged = judge(ev, load([REPO_ROOT / f for f in PROFILES["paper"]]))
+    judged = judge(ev, profile_config("paper"))
     n = len(ev.seeds)
     profile = f"{profile_name(cfg)}; {n} training seed{'s' if n > 1 else ''}"
     rows = []

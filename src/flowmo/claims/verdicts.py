@@ -4,6 +4,7 @@ how a claim's effect, values and protocol make its verdict (``flowmo.claims``)."
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -117,10 +118,17 @@ def comparable(cfg: dict, paper_cfg: dict, protocol: str) -> bool:
     return all(_get(cfg, p) == _get(paper_cfg, p) for p in PROTOCOLS[protocol])
 
 
+@cache
+def profile_config(name: str) -> dict:
+    """The checkout's profile ``name`` (one of ``PROFILES``), read and validated once per process; callers
+    read it and never change it."""
+    return load([REPO_ROOT / f for f in PROFILES[name]])
+
+
 def profile_name(cfg: dict) -> str:
     paths = sorted({p for ps in PROTOCOLS.values() for p in ps})
-    for name, files in PROFILES.items():
-        ref = load([REPO_ROOT / f for f in files])
+    for name in PROFILES:
+        ref = profile_config(name)
         if all(_get(cfg, p) == _get(ref, p) for p in paths):
             return name
     return "custom"

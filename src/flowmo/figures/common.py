@@ -30,17 +30,20 @@ def read_csv(path, columns) -> list[dict]:
     path = Path(path)
     try:
         with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            fields = reader.fieldnames or []
+            reader = csv.reader(f)
+            fields = next(reader, None) or []
+            lines = [r for r in reader if r]
     except FileNotFoundError:
         raise FigureError(f"{path}: results file does not exist") from None
     missing = [c for c in columns if c not in fields]
     if missing:
         raise FigureError(f"{path}: lacks column(s) {missing} (has {fields})")
-    if not rows:
+    if not lines:
         raise FigureError(f"{path}: has no rows")
-    return rows
+    ragged = next((i for i, r in enumerate(lines, 1) if len(r) != len(fields)), None)
+    if ragged is not None:
+        raise FigureError(f"{path}: row {ragged} has {len(lines[ragged - 1])} fields, not {len(fields)}")
+    return [dict(zip(fields, r)) for r in lines]
 
 
 def setup_matplotlib():

@@ -168,14 +168,17 @@ def read_cells(paths) -> list[dict]:
     rows = []
     for p in sorted(map(str, paths)):
         with open(p, newline="") as f:
-            reader = csv.DictReader(f)
-            if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
-                raise PlanError(f"{p}: not a planning cell CSV (columns {reader.fieldnames}, expected "
-                                f"{list(CSV_COLUMNS)})")
-            got = list(reader)
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if tuple(header or ()) != CSV_COLUMNS:
+                raise PlanError(f"{p}: not a planning cell CSV (columns {header}, expected {list(CSV_COLUMNS)})")
+            got = [r for r in reader if r]
         if not got:
             raise PlanError(f"{p}: planning cell CSV has no episodes")
-        rows.extend(got)
+        ragged = next((i for i, r in enumerate(got, 1) if len(r) != len(CSV_COLUMNS)), None)
+        if ragged is not None:
+            raise PlanError(f"{p}: row {ragged} has {len(got[ragged - 1])} fields, not {len(CSV_COLUMNS)}")
+        rows.extend(dict(zip(CSV_COLUMNS, r)) for r in got)
     return rows
 
 
@@ -191,37 +194,34 @@ def summarize(*cells, summary, episodes=None) -> str:
     failure-by-flow heatmaps) carry the same columns.
     """
     rows = read_cells(cells)
-    method = np.array([r["method"] for r in rows])
-    boat = np.array([r["boat"] for r in rows])
-    task = np.array([r["task"] for r in rows])
-    flow = np.array([r["flow"] for r in rows])
+    columns = {c: [r[c] for r in rows] for c in ("method", "boat", "task", "flow", "episode")}
+    if len(set(zip(*columns.values()))) != len(rows):
+        raise PlanError("planning cells overlap: an episode appears twice")
+    method, boat, task, flow = (np.array(columns[c]) for c in ("method", "boat", "task", "flow"))
     success = np.array([int(r["success"]) for r in rows], dtype=bool)
     dist = np.array([float(r["final_distance"]) for r in rows])
     energy = np.array([float(r["energy"]) for r in rows])
     steps = np.array([int(r["steps"]) for r in rows], dtype=np.float64)
-    key = np.stack([method, boat, task, flow, np.array([r["episode"] for r in rows])], 1)
-    if len({tuple(k) for k in key}) != len(rows):
-        raise PlanError("planning cells overlap: an episode appears twice")
-    if episodes is not None:
-        canon = {"method": METHODS, "boat": BOATS, "task": TASKS, "flow": FLOW_FAMILIES}
-        ordered = sorted(rows, key=lambda r: (*(names.index(r[k]) for k, names in canon.items()), int(r["episode"])))
-        write_csv(episodes, CSV_COLUMNS, [[r[c] for c in CSV_COLUMNS] for r in ordered])
-
-    def order(values, canon):
-        present = set(values.tolist())
-        return [v for v in canon if v in present]
+    canon = {"method": METHODS, "boat": BOATS, "task": TASKS, "flow": FLOW_FAMILIES}
+    if episodes is not None:  # rows in the canonical order of methods, boats, tasks, families, then by episode
+        rank = {k: {name: i for i, name in enumerate(names)} for k, names in canon.items()}
+        keys = [np.array([rank[k][v] for v in columns[k]]) for k in canon]
+        order = np.lexsort((np.array(columns["episode"], dtype=np.int64), *reversed(keys)))  # the last key first
+        write_csv(episodes, CSV_COLUMNS, [list(rows[i].values()) for i in order.tolist()])
+    present = {k: [v for v in names if v in set(columns[k])] for k, names in canon.items()}
 
     out_rows = []
-    for m in order(method, METHODS):
-        for b in order(boat, BOATS):
-            groups = [("all", "all")] + [(t, "all") for t in order(task, TASKS)] + \
-                [("all", f) for f in order(flow, FLOW_FAMILIES)]
+    for m in present["method"]:
+        for b in present["boat"]:
+            of = (method == m) & (boat == b)
+            groups = [("all", "all")] + [(t, "all") for t in present["task"]] + \
+                [("all", f) for f in present["flow"]]
             for t, f in groups:
-                sel = (method == m) & (boat == b)
+                sel = of
                 if t != "all":
-                    sel &= task == t
+                    sel = sel & (task == t)
                 if f != "all":
-                    sel &= flow == f
+                    sel = sel & (flow == f)
                 n, k = int(sel.sum()), int(success[sel].sum())
                 if n == 0:
                     continue
