@@ -175,6 +175,7 @@ def test_tables_figures_numbers_and_claims(workdir):
     html = (workdir / "results" / "report.html").read_text()
     assert all(f in html for f in ("failure_by_flow.png", "planning.csv", "params.md", "claims.md")), \
         proc.stderr[-2000:]
+    assert FIGURES["failure_by_flow"].caption[:60] in html and TABLES["params"].caption in html, "each its caption"
     # rebuilding a figure from the same results gives the same bytes; its module is an input
     before = {n: (workdir / "figures" / f"{n}.pdf").read_bytes() for n in ("failure_by_flow", "architecture")}
     snakemake(workdir, "--force", "figures/failure_by_flow.pdf", "figures/architecture.pdf", "--configfile",
