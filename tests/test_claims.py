@@ -30,6 +30,11 @@ PAPER_CFG = profile("paper")
 DEFAULT_CFG = profile("default")
 for _cfg in (PAPER_CFG, DEFAULT_CFG):
     _cfg["eval"]["bootstrap"] = 200
+#: The paper profile with 4 episodes per planning cell instead of 50, for the tests that judge no planning claim:
+#: every claim's protocol but the counts' is still the paper's (``plan.episodes`` is in no other), and the grid
+#: the claims check reads is a twelfth of the size.
+SMALL_GRID_CFG = copy.deepcopy(PAPER_CFG)
+SMALL_GRID_CFG["plan"]["episodes"] = 4
 N_WINDOWS, N_EPISODES, H = 480, 96, 60
 #: The paper's prediction numbers, as planted (the comparison models' other values: clearly worse).
 PREDICTION = {"flowmo": {"pos@20": 0.151, "pos@60": 0.344, "heading@60": 0.110},
@@ -185,7 +190,7 @@ FIVE_WAYS = {
 @pytest.mark.parametrize("expect", FIVE_WAYS)
 def test_each_verdict_on_planted_prediction_errors(expect, tmp_path):
     claim, plant = FIVE_WAYS[expect]
-    got, lines = judge(tmp_path, **plant)
+    got, lines = judge(tmp_path, SMALL_GRID_CFG, **plant)
     assert got[claim]["verdict"] == expect, got[claim]
     magnitude = {"reproduced": "within", "direction": "outside", "direction, magnitude not reproduced": "far outside"}
     if expect in magnitude:
@@ -301,15 +306,15 @@ def test_table1_entries_and_bold_marks_flip(tmp_path):
 def test_claims_are_deterministic_and_refuse_mismatched_inputs(tmp_path, paper_run):
     from flowmo.figures.common import FigureError
 
-    inputs = planted(tmp_path / "a")
-    write_claims(tmp_path / "a.csv", tmp_path / "a.md", PAPER_CFG, **inputs)
-    write_claims(tmp_path / "b.csv", tmp_path / "b.md", PAPER_CFG, **inputs)
+    inputs = planted(tmp_path / "a", SMALL_GRID_CFG)
+    write_claims(tmp_path / "a.csv", tmp_path / "a.md", SMALL_GRID_CFG, **inputs)
+    write_claims(tmp_path / "b.csv", tmp_path / "b.md", SMALL_GRID_CFG, **inputs)
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     assert (tmp_path / "a.md").read_bytes() == (tmp_path / "b.md").read_bytes()
     rows = list(csv.reader(open(inputs["plan_episodes"])))
     write_csv(inputs["plan_episodes"], rows[0], [r for r in rows[1:] if not (r[0] == "lewm" and r[4] == "3")])
     with pytest.raises(FigureError, match="did not meet the same twin episodes"):
-        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs)
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", SMALL_GRID_CFG, **inputs)
 
 
 # ---- the paper's generated text -----------------------------------------------------------------------------
@@ -374,12 +379,12 @@ def test_paper_prose_follows_the_verdicts(tmp_path):
 def test_probes_near_zero_need_a_positive_control(tmp_path):
     """A model that decodes nothing (momentum R^2 near zero, as an untrained one gives) must not pass "flow not
     decodable"; the same flow probes pass beside a decodable momentum probe."""
-    got, _ = judge(tmp_path / "dead", probes={**PROBES, "momentum": (0.02, -0.01, 0.05)})
+    got, _ = judge(tmp_path / "dead", SMALL_GRID_CFG, probes={**PROBES, "momentum": (0.02, -0.01, 0.05)})
     for claim in ("local_flow_near_zero", "drift_near_zero", "local_flow_near_zero_c", "drift_near_zero_c"):
         assert got[claim]["verdict"] == "inconclusive", got[claim]
         assert "positive control" in got[claim]["note"] and "not above 0.1" in got[claim]["note"]
     assert got["momentum_decodable"]["verdict"] == "contradicted"
-    got, _ = judge(tmp_path / "alive")
+    got, _ = judge(tmp_path / "alive", SMALL_GRID_CFG)
     assert got["local_flow_near_zero_c"]["verdict"] == "reproduced" and "above 0.1" in got["local_flow_near_zero_c"][
         "note"]
 
@@ -491,9 +496,9 @@ def test_a_second_seed_that_disagrees_widens_the_intervals_and_unsettles_the_cla
                                                                    for q in QUANTITIES)) for m in LOS_METHODS)]
     assert len(los) == len(LOS_METHODS) * (1 + len(BOATS) * len(QUANTITIES))
     assert all(agree[i] == one[i] for i in los), "a LOS reference's rows rest on its one run, whatever the seeds"
-    inputs = planted(tmp_path / "lacking")
+    inputs = planted(tmp_path / "lacking", SMALL_GRID_CFG)
     with pytest.raises(FigureError, match="training seed 1 has no ablation_errors, plan_episodes"):
-        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs,
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", SMALL_GRID_CFG, **inputs,
                      seed1_prediction_flowmo=inputs["prediction_flowmo"])
     with pytest.raises(FigureError, match="unknown input 'seed1_probes'"):
-        write_claims(tmp_path / "c.csv", tmp_path / "c.md", PAPER_CFG, **inputs, seed1_probes=inputs["probes"])
+        write_claims(tmp_path / "c.csv", tmp_path / "c.md", SMALL_GRID_CFG, **inputs, seed1_probes=inputs["probes"])
