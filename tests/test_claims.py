@@ -30,9 +30,9 @@ PAPER_CFG = profile("paper")
 DEFAULT_CFG = profile("default")
 for _cfg in (PAPER_CFG, DEFAULT_CFG):
     _cfg["eval"]["bootstrap"] = 200
-#: The paper profile with 4 episodes per planning cell instead of 50, for the tests that judge no planning claim:
-#: every claim's protocol but the counts' is still the paper's (``plan.episodes`` is in no other), and the grid
-#: the claims check reads is a twelfth of the size.
+#: The paper profile with 4 episodes per planning cell instead of 50, for the tests whose planted effects need no
+#: more (those of claims other than planning, and Table 1's entries planted far off): every claim's protocol but
+#: the counts' is still the paper's (``plan.episodes`` is in no other), and the grid is a twelfth of the size.
 SMALL_GRID_CFG = copy.deepcopy(PAPER_CFG)
 SMALL_GRID_CFG["plan"]["episodes"] = 4
 N_WINDOWS, N_EPISODES, H = 480, 96, 60
@@ -284,7 +284,7 @@ def test_table1_entries_and_bold_marks_flip(tmp_path):
     plan = base_plan()
     for key in plan:  # every entry off at once: each entry's verdict reads only its own episodes
         plan[key] = [far[c](v) for c, v in zip(cols, plan[key])]
-    got, _ = judge(tmp_path / "far", plan=plan)
+    got, _ = judge(tmp_path / "far", SMALL_GRID_CFG, plan=plan)
     entries = [c for c in got if c.startswith("table1_")]
     assert all(got[c]["verdict"] == "contradicted" for c in entries), \
         {c: got[c]["verdict"] for c in entries if got[c]["verdict"] != "contradicted"}
@@ -298,7 +298,7 @@ def test_table1_entries_and_bold_marks_flip(tmp_path):
         top = [m for m in methods if c.text.startswith(f"Table 1 bold: {LABELS[m]} ")]
         assert len(top) == 1, c.text
         worst[(top[0], boat)][i] = (0.3 if i == 0 else 10 * worst[(top[0], boat)][i])
-    got, _ = judge(tmp_path / "worst", plan=worst)
+    got, _ = judge(tmp_path / "worst", SMALL_GRID_CFG, plan=worst)
     assert all(got[c.id]["verdict"] == "contradicted" for c in bold), \
         {c.id: got[c.id]["verdict"] for c in bold if got[c.id]["verdict"] != "contradicted"}
 

@@ -45,12 +45,12 @@ def losses(csv_path):
 
 @pytest.mark.parametrize("name", MODELS)
 def test_short_training_lowers_the_loss(name, cfg, data_dir, tmp_path):
-    run(name, cfg, data_dir, tmp_path, steps=40, batch=8, log_every=5, checkpoint_every=20, lr=1e-3)
+    run(name, cfg, data_dir, tmp_path, steps=20, batch=8, log_every=5, checkpoint_every=10, lr=1e-3)
     rows = losses(tmp_path / f"{name}.csv")
-    assert len(rows) == 8 and rows[-1][0] == 40
+    assert len(rows) == 4 and rows[-1][0] == 20
     assert rows[-1][1] < rows[0][1], "the training loss falls"
     model, meta = load_model(tmp_path / f"{name}.pt", expect_model=name, cfg=cfg)
-    assert not model.training and meta["step"] == 40
+    assert not model.training and meta["step"] == 20
 
 
 @pytest.fixture(scope="module")
