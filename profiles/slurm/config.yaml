@@ -55,16 +55,10 @@ groups:
   plan_cell_los: los_cells
   plan_cell_learned: learned_cells
   los_calibration: report
-  tab_planning: report
-  tab_ablation: report
-  tab_probes: report
-  tab_params: report
-  fig_prediction_success: report
-  fig_failure_by_flow: report
-  fig_los_calibration: report
-  fig_qualitative_rollouts: report
-  fig_experimental_setup: report
-  fig_architecture: report
+  failure_by_strength: report
+  figure: report                 # every figure (one rule, by wildcard)
+  table: report                  # every table
+  table_of_csv: report
   paper_numbers: report
   claims: report
 group-components:

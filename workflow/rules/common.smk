@@ -105,6 +105,14 @@ def output_call(stage, threads=1):
     return " ".join(part for part in (stage.replace("_", "-"), in_args(output_files(stage, config))) if part) + torch
 
 
+def output_rule(stage):
+    """The rule that makes a table's or figure's stage: figure, table, or table_of_csv (a table whose CSV is its
+    input)."""
+    if stage.startswith("fig_"):
+        return "figure"
+    return "table" if stage[4:] in TABLES_WITH_CSV else "table_of_csv"
+
+
 def output_stage(kind, wildcards):
     """The stage of a figure ("fig") or table ("tab") rule's job: fig_<figure> or tab_<table>."""
     return f"{kind}_{wildcards.figure if kind == 'fig' else wildcards.table}"

@@ -10,7 +10,7 @@ from here. Cheap to import: no matplotlib, no numpy.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,7 @@ class Output:
     torch: bool = False
     #: A table's formats; the parameter table has no CSV of its own (its CSV, which ``count_params`` writes,
     #: is its input).
-    formats: tuple = field(default=("tex", "csv", "md"))
+    formats: tuple = ("tex", "csv", "md")
 
 
 SUMMARY = "results/plan/summary.csv"
