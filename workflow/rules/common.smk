@@ -106,8 +106,8 @@ def output_call(stage, threads=1):
 
 
 def output_rule(stage):
-    """The rule that makes a table's or figure's stage: figure, table, or table_of_csv (a table whose CSV is its
-    input)."""
+    """Which of the figure, table and table_of_csv rules (the last for a table whose CSV is its input) makes a
+    table's or figure's stage."""
     if stage.startswith("fig_"):
         return "figure"
     return "table" if stage[4:] in TABLES_WITH_CSV else "table_of_csv"
