@@ -86,3 +86,19 @@ def write_csv(path, header, rows) -> str:
     text = buf.getvalue()
     atomic_write_text(path, text)
     return text
+
+
+def read_csv_rows(path, error: type[Exception]) -> tuple[list, list[dict]]:
+    """The header and the rows (dicts by column) of the CSV ``path``; blank lines skipped, a row whose field count
+    is not the header's refused with ``error`` naming the file and row. The one CSV reader of the results files'
+    readers (``flowmo.plan.cell.read_cells``, ``flowmo.figures.common.read_csv``), which check the columns."""
+    import csv
+
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None) or []
+        lines = [r for r in reader if r]
+    ragged = next((i for i, r in enumerate(lines, 1) if len(r) != len(header)), None)
+    if ragged is not None:
+        raise error(f"{path}: row {ragged} has {len(lines[ragged - 1])} fields, not {len(header)}")
+    return header, [dict(zip(header, r)) for r in lines]

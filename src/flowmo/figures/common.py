@@ -7,12 +7,11 @@ Every file is written through a temporary name and a rename.
 
 from __future__ import annotations
 
-import csv
 import io
 from pathlib import Path
 
 from flowmo.errors import FlowmoError
-from flowmo.io import atomic_write_bytes, atomic_write_text, write_csv
+from flowmo.io import atomic_write_bytes, atomic_write_text, read_csv_rows, write_csv
 
 # One colour per method, the same in every figure (learned: saturated; LOS: greys and muted): the registries'.
 from flowmo.names import BOAT_LABELS, BOATS, COLORS, FLOW_LABELS, LABELS, LOS_METHODS, METHODS, MODELS, TASK_LABELS
@@ -29,21 +28,15 @@ def read_csv(path, columns) -> list[dict]:
     """Rows of the CSV ``path``, refusing a file without the expected ``columns``."""
     path = Path(path)
     try:
-        with open(path, newline="") as f:
-            reader = csv.reader(f)
-            fields = next(reader, None) or []
-            lines = [r for r in reader if r]
+        fields, rows = read_csv_rows(path, FigureError)
     except FileNotFoundError:
         raise FigureError(f"{path}: results file does not exist") from None
     missing = [c for c in columns if c not in fields]
     if missing:
         raise FigureError(f"{path}: lacks column(s) {missing} (has {fields})")
-    if not lines:
+    if not rows:
         raise FigureError(f"{path}: has no rows")
-    ragged = next((i for i, r in enumerate(lines, 1) if len(r) != len(fields)), None)
-    if ragged is not None:
-        raise FigureError(f"{path}: row {ragged} has {len(lines[ragged - 1])} fields, not {len(fields)}")
-    return [dict(zip(fields, r)) for r in lines]
+    return rows
 
 
 def setup_matplotlib():

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from flowmo.errors import FlowmoError
-from flowmo.io import atomic_write_bytes, npz_bytes, write_csv
+from flowmo.io import atomic_write_bytes, npz_bytes, read_csv_rows, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
 from flowmo.plan.planner import CEMPlanner, PlannerSettings
 from flowmo.plan.runner import run_los, run_planned
@@ -163,22 +163,14 @@ SUMMARY_COLUMNS = ("method", "boat", "task", "flow", "episodes", "successes", "s
 
 
 def read_cells(paths) -> list[dict]:
-    import csv
-
     rows = []
     for p in sorted(map(str, paths)):
-        with open(p, newline="") as f:
-            reader = csv.reader(f)
-            header = next(reader, None)
-            if tuple(header or ()) != CSV_COLUMNS:
-                raise PlanError(f"{p}: not a planning cell CSV (columns {header}, expected {list(CSV_COLUMNS)})")
-            got = [r for r in reader if r]
+        header, got = read_csv_rows(p, PlanError)
+        if tuple(header) != CSV_COLUMNS:
+            raise PlanError(f"{p}: not a planning cell CSV (columns {header}, expected {list(CSV_COLUMNS)})")
         if not got:
             raise PlanError(f"{p}: planning cell CSV has no episodes")
-        ragged = next((i for i, r in enumerate(got, 1) if len(r) != len(CSV_COLUMNS)), None)
-        if ragged is not None:
-            raise PlanError(f"{p}: row {ragged} has {len(got[ragged - 1])} fields, not {len(CSV_COLUMNS)}")
-        rows.extend(dict(zip(CSV_COLUMNS, r)) for r in got)
+        rows.extend(got)
     return rows
 
 
@@ -208,7 +200,10 @@ def summarize(*cells, summary, episodes=None) -> str:
         keys = [np.array([rank[k][v] for v in columns[k]]) for k in canon]
         order = np.lexsort((np.array(columns["episode"], dtype=np.int64), *reversed(keys)))  # the last key first
         write_csv(episodes, CSV_COLUMNS, [list(rows[i].values()) for i in order.tolist()])
-    present = {k: [v for v in names if v in set(columns[k])] for k, names in canon.items()}
+    present = {}
+    for k, names in canon.items():
+        seen = set(columns[k])
+        present[k] = [v for v in names if v in seen]
 
     out_rows = []
     for m in present["method"]:
