@@ -7,6 +7,16 @@
 #   bash install.sh --which-python      # only say which Python it would use
 #   bash install.sh --paper             # also the TeX Live packages that build paper/flowmo-wm.pdf (Debian's,
 #                                       # with apt as root; elsewhere it names them and stops)
+#   bash install.sh --gpu               # a GPU workstation: torch 2.13.0's CUDA build from the public registry
+#   bash install.sh --cpu               # torch 2.13.0's CPU build (about 190 MB) from PyTorch's CPU index
+#                                       # ($TORCH_CPU_INDEX), in place of the CUDA build (about 2.7 GB)
+# The options combine. Every install ends by saying which torch build it has and whether torch sees a GPU.
+#
+# Which torch: environment.lock pins torch==2.13.0. On the public registry, for Linux x86-64, that pin is the
+# CUDA 13 build (a 527 MB wheel) and pulls about 2.2 GB of NVIDIA and triton wheels the lock does not pin
+# (cuBLAS, cuDNN, NCCL, cuFFT, cuSPARSE, ...): it runs on a CPU too. A registry that offers the CPU build under
+# the same pin (2.13.0+cpu) gives that one. The default and test profiles need only the CPU build; the paper
+# profile on a GPU needs the CUDA build (--gpu), and its runs stop at their first torch job without a CUDA device.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -45,21 +55,50 @@ find_python() {
   return 1
 }
 
+WHICH_PYTHON=0 PAPER=0 GPU=0 CPU=0
+for arg in "$@"; do
+  case "$arg" in
+    --which-python) WHICH_PYTHON=1 ;;
+    --paper) PAPER=1 ;;
+    --gpu) GPU=1 ;;
+    --cpu) CPU=1 ;;
+    *) echo "install.sh: unknown option $arg (it takes --which-python, --paper, --gpu, --cpu)" >&2; exit 2 ;;
+  esac
+done
+if [ "$GPU" = 1 ] && [ "$CPU" = 1 ]; then
+  echo "install.sh: --gpu and --cpu ask for two torch builds; give one" >&2
+  exit 2
+fi
 PY=$(find_python)
-if [ "${1:-}" = "--which-python" ]; then
+if [ "$WHICH_PYTHON" = 1 ]; then
   echo "$PY"
   exit 0
 fi
-if [ "${1:-}" = "--paper" ]; then
+if [ "$PAPER" = 1 ]; then
   install_paper_tools
 fi
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
+TORCH_VERSION=$(sed -n 's/^torch==//p' environment.lock)
+PIP=(.venv/bin/python -m pip install --quiet --disable-pip-version-check)
+installed_torch() { .venv/bin/python -c 'import importlib.metadata as m; print(m.version("torch"))' 2>/dev/null || true; }
+if [ "$CPU" = 1 ] && [ "$(installed_torch)" != "$TORCH_VERSION+cpu" ]; then
+  # before the lock, so that its torch==2.13.0 finds the CPU build in place and fetches no CUDA build
+  "${PIP[@]}" "torch==$TORCH_VERSION+cpu" --index-url "${TORCH_CPU_INDEX:-https://download.pytorch.org/whl/cpu}"
+fi
 stamp=.venv/.flowmo-installed
 want=$(sha256sum environment.lock pyproject.toml | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r environment.lock
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+  "${PIP[@]}" -r environment.lock
+  "${PIP[@]}" --no-deps -e .
   echo "$want" > "$stamp"
 fi
+if [ "$GPU" = 1 ]; then
+  # `===` is the exact version string: the public build (CUDA), never a local variant such as 2.13.0+cpu
+  "${PIP[@]}" "torch===$TORCH_VERSION"
+fi
+.venv/bin/python -c 'import torch
+build = "CUDA " + torch.version.cuda + " build" if torch.version.cuda else "CPU build"
+gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+print(f"install.sh: torch {torch.__version__} ({build});", f"sees GPU 0: {gpu}" if gpu else "sees no GPU")'

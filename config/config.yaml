@@ -150,7 +150,8 @@ eval:
   windows: 2048                  # held-out windows from test episodes, the same for every model; paper: 16,384
   batch: 256                     # windows per inference chunk
   bootstrap: 1000                # resamples of the 95 % bootstrap interval over episodes
-  probe_alphas: [-2, 5, 15]      # ridge penalties of the probes: logspace(low, high, count)
+  probe_alphas: [-4, 8, 25]      # probes' ridge penalties, logspace(low, high, count): the grid of their
+                                 # CV grouped by episode, a chosen edge refused unless flat there (PROTOCOL 11)
 
 plan:                            # downstream planning grid: 8 methods x 2 boats x tasks x flow families
   episodes: 2                    # per cell, the same for every method; paper: 50

@@ -7,7 +7,7 @@
 #   - the hull drawn with a red heading mark (PROTOCOL 7)
 #   - iCEM-style sampling: coloured noise and elites carried between rounds (PROTOCOL 16)
 #   - station keeping held for 30 steps (PROTOCOL 12)
-#   snakemake --cores 2 --configfile config/paper.yaml all
+#   snakemake --cores 2 all --configfile config/paper.yaml
 
 data:
   train_episodes: 2400           # 2400 x 300 = 720,000 transitions, 722,400 states

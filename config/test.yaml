@@ -1,4 +1,4 @@
-# Test profile: tiny, for the test suite (runs end to end in seconds).
+# Test profile: tiny, for the test suite (the whole pipeline end to end in about 4 minutes on 2 cores).
 # Merged over config/config.yaml: only what differs from the default is listed.
 
 data:

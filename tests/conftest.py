@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from flowmo.config import REPO_ROOT, default_config
+from flowmo.device import REQUIRE_CUDA_VARIABLE
 
 TEST_PROFILE = REPO_ROOT / "config" / "test.yaml"
 #: The test profile with its training cut to a few steps (tests/quick.yaml): for the runs that test the
@@ -55,8 +56,10 @@ def snakemake_env(workdir: Path) -> dict:
     return dict(os.environ, PYTHONPATH=str(_repo(workdir) / "src"))
 
 
-def snakemake(workdir: Path, *args, check=True):
-    proc = subprocess.run(snakemake_cmd(workdir, *args), capture_output=True, text=True, env=snakemake_env(workdir))
+def snakemake(workdir: Path, *args, check=True, env=None):
+    """A Snakemake run (snakemake_cmd) in ``workdir``; ``env``: variables over snakemake_env's."""
+    proc = subprocess.run(snakemake_cmd(workdir, *args), capture_output=True, text=True,
+                          env={**snakemake_env(workdir), **(env or {})})
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
@@ -73,6 +76,65 @@ def checkout_copy(dst: Path) -> Path:
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / rel)
     return dst
+
+
+#: Set (to anything) to keep the suite from installing anything with apt: where TeX Live or SLURM is missing,
+#: the paper's test and the SLURM test then skip, saying why, and everything else runs as usual.
+NO_INSTALL = "FLOWMO_TESTS_NO_INSTALL"
+
+#: The system tools some tests need, each with the commands that show it present, the test file that needs it,
+#: and how the suite installs it (Debian's packages, with apt as root). A workflow run reads the machine's tools
+#: (without latexmk, `all` skips the paper's PDF), so every run of one suite must see the same ones: the suite
+#: installs what its selected tests need once, when collection ends and before any test runs, never during a test.
+SYSTEM_TOOLS = {
+    "TeX Live": (("latexmk", "pdftotext", "pdfinfo"), "test_paper.py",
+                 [["bash", str(REPO_ROOT / "install.sh"), "--paper"]]),
+    "SLURM": (("slurmctld", "slurmd", "sbatch", "squeue", "munged"), "test_slurm.py",
+              [["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "slurm-wlm", "munge"]]),
+}
+
+#: Each of SYSTEM_TOOLS that is missing after the session's installs, with why: the tests that need it skip.
+MISSING_TOOLS: dict[str, str] = {}
+
+
+def _tools_present(name: str) -> bool:
+    return all(shutil.which(cmd) for cmd in SYSTEM_TOOLS[name][0])
+
+
+def _install_tools(name: str, say) -> str | None:
+    """Install ``name`` where it is missing; None once it is present, else why it is not."""
+    if _tools_present(name):
+        return None
+    if os.environ.get(NO_INSTALL):
+        return f"{name} is not installed, and {NO_INSTALL} is set"
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        return f"{name} is not installed, and installing it needs apt as root"
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    for cmd in SYSTEM_TOOLS[name][2]:
+        say(f"flowmo tests: installing {name} before any test runs: {' '.join(cmd)}")
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        if proc.returncode != 0:
+            return f"{name} could not be installed here: `{' '.join(cmd)}` failed: {proc.stderr.strip()[-400:]}"
+    return None if _tools_present(name) else f"{name} is still missing after its install"
+
+
+def pytest_collection_finish(session):
+    """Install, once and before the first test, the system tools that the selected tests need."""
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    say = reporter.write_line if reporter is not None else print
+    selected = {Path(str(item.fspath)).name for item in session.items}
+    for name, (_, test_file, _) in SYSTEM_TOOLS.items():
+        if test_file in selected:
+            reason = _install_tools(name, say)
+            if reason is not None:
+                MISSING_TOOLS[name] = reason
+
+
+def require_tools(name: str) -> None:
+    """Skip the calling test, saying why, where ``name`` (of SYSTEM_TOOLS) is missing after the session's
+    installs."""
+    if name in MISSING_TOOLS or not _tools_present(name):
+        pytest.skip(MISSING_TOOLS.get(name, f"{name} is not installed"))
 
 
 #: Set (to anything) by the test of other CPU kernel paths, which reruns the numeric unit tests in a child
@@ -127,14 +189,15 @@ def rule_threads(rule: str) -> int:
 def quick_workdir(tmp_path_factory):
     """One uninterrupted `snakemake all` of the quick profile (QUICK_PROFILE) from the checkout: the reference
     that the killed-and-resumed run and the SLURM run must equal byte for byte. It runs through the workstation
-    profile (profiles/gpu) with its one GPU, a resource only (nothing here has a GPU), and every rule at its own
-    thread count: its outputs must be a plain run's (the killed runs are plain), and Snakemake's records of it
-    show how the GPU jobs were scheduled (tests/test_gpu_profile.py)."""
+    profile (profiles/gpu) with its one GPU, a resource only (nothing here has a GPU: FLOWMO_REQUIRE_CUDA=0 lets
+    its torch jobs run on the CPU), and every rule at its own thread count: its outputs must be a plain run's (the
+    killed runs are plain), and Snakemake's records of it show how the GPU jobs were scheduled
+    (tests/test_gpu_profile.py)."""
     _skip_in_unit_only_runs()
     wd = tmp_path_factory.mktemp("quick")
     rules = yaml.safe_load((GPU_PROFILE / "config.yaml").read_text())["set-threads"]
     snakemake(wd, "all", "--configfile", *QUICK_PROFILE, "--profile", str(GPU_PROFILE),
-              "--set-threads", *(f"{rule}={rule_threads(rule)}" for rule in rules))
+              "--set-threads", *(f"{rule}={rule_threads(rule)}" for rule in rules), env={REQUIRE_CUDA_VARIABLE: "0"})
     return wd
 
 

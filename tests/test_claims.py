@@ -449,7 +449,7 @@ def test_the_reports_figure_cells_are_the_episodes_own_rates(tmp_path):
     flip = {("lewm", "twin"): lambda t, f, i, ok: ok and not (f == "shear" and i < 20)}
     judge(tmp_path, flip_episodes=flip)
     md = (tmp_path / "claims.md").read_text()
-    heat = md[md.index("### Failure % per flow family (the heatmap, Figure 4): twin"):]
+    heat = md[md.index("### Failure % per flow family (the heatmap, Figure 5): twin"):]
     header = heat.splitlines()[2].strip("| ").split(" | ")
     row = next(line for line in heat.splitlines() if line.startswith("| LeWorldModel |")).strip("| ").split(" | ")
     episodes = [r for r in csv.DictReader(open(tmp_path / "plan/episodes.csv"))
@@ -458,9 +458,9 @@ def test_the_reports_figure_cells_are_the_episodes_own_rates(tmp_path):
     lo, hi = wilson(k, len(episodes))
     assert row[header.index("shear")] == f"{100 * k / len(episodes):.1f} [{100 * lo:.1f}, {100 * hi:.1f}] " \
                                          f"(n = {len(episodes)})"
-    tasks = md[md.index("### Per-task success % of the learned planners (Figure 3B/C): triangle"):]
+    tasks = md[md.index("### Per-task success % of the learned planners (Figure 4B/C): triangle"):]
     assert tasks.splitlines()[2] == "| method | " + " | ".join(PAPER_CFG["plan"]["tasks"]) + " |"
-    assert "| Oracle-Flow LOS |" not in tasks.split("### Failure %")[0], "Figure 3B/C shows the learned planners"
+    assert "| Oracle-Flow LOS |" not in tasks.split("### Failure %")[0], "Figure 4B/C shows the learned planners"
 
 
 def _two_seeds(root, seed1_prediction):

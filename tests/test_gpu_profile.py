@@ -9,13 +9,19 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import GPU_PROFILE, snakemake_as_user, snakemake_env
+from conftest import GPU_PROFILE, QUICK_PROFILE, snakemake_as_user, snakemake_env
 
 from flowmo import device
 from flowmo.config import REPO_ROOT
 from flowmo.stages import STAGES
 
 GPU_RULES = {name for name, stage in STAGES.items() if stage.device}
+
+
+def torch_cuda_available() -> bool:
+    import torch
+
+    return torch.cuda.is_available()
 
 
 def dry_run_jobs(text: str) -> list[tuple[str, dict]]:
@@ -114,3 +120,38 @@ def test_with_one_gpu_or_none_a_job_pins_nothing(monkeypatch, tmp_path, visible)
     monkeypatch.setenv("CUDA_VISIBLE_DEVICES", visible)
     assert device.claim_gpu() is None
     assert not list(tmp_path.iterdir())
+
+
+needs_no_cuda = pytest.mark.skipif(torch_cuda_available(), reason="this machine has a CUDA device: nothing to refuse")
+
+
+@needs_no_cuda
+def test_a_cuda_setting_without_a_cuda_device_is_refused_naming_the_fix():
+    with pytest.raises(device.DeviceError) as e:
+        device.resolve_device("cuda", "train.device")
+    message = str(e.value)
+    assert message.startswith("train.device is 'cuda', but torch sees no CUDA device")
+    assert device.cuda_fix() in message
+    import torch
+
+    # a CPU build names the CUDA build's install; a CUDA build without a GPU names the driver
+    assert ("bash install.sh --gpu" in message) == (torch.version.cuda is None)
+    assert device.resolve_device("auto", "train.device").type == "cpu"
+
+
+@needs_no_cuda
+@pytest.mark.pipeline
+def test_the_gpu_profile_stops_at_its_first_torch_job_without_cuda_naming_the_fix(tmp_path):
+    """On a machine without CUDA, `--profile profiles/gpu` makes the dataset (no torch on the device) and then
+    stops at the training, its log naming the fix, rather than train on the CPU; FLOWMO_REQUIRE_CUDA=0 in the
+    environment is the documented way past it."""
+    env = {k: v for k, v in snakemake_env(tmp_path).items() if k != device.REQUIRE_CUDA_VARIABLE}
+    proc = subprocess.run(snakemake_as_user(tmp_path, "results/models/flowmo.pt", "--configfile", *QUICK_PROFILE,
+                                            "--profile", str(GPU_PROFILE), "--max-jobs-per-timespan", "100/1s"),
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode != 0, proc.stdout[-2000:]
+    assert (tmp_path / "results" / "data" / "train" / "manifest.json").exists(), proc.stderr[-3000:]
+    assert not (tmp_path / "results" / "models" / "flowmo.pt").exists()
+    log = (tmp_path / "results" / "logs" / "train" / "flowmo.log").read_text()
+    assert "this run was given GPUs" in log and "torch sees no CUDA device" in log, log[-2000:]
+    assert f"{device.REQUIRE_CUDA_VARIABLE}=0" in log and device.cuda_fix() in log, log[-2000:]

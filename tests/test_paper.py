@@ -1,16 +1,15 @@
 """The paper's PDF, built by the workflow from the test profile's results with Debian's TeX Live and read back.
 
-Like the SLURM test, it installs what it needs (``bash install.sh --paper``) where root and apt are present,
-and otherwise skips, saying why.
+The suite installs TeX Live for it (``bash install.sh --paper``, conftest's SYSTEM_TOOLS) where root and apt
+are present, before any test runs, so that every workflow run of the suite sees the same tools; elsewhere, or
+with FLOWMO_TESTS_NO_INSTALL set, it skips, saying why.
 """
 
-import os
 import re
-import shutil
 import subprocess
 
 import pytest
-from conftest import TEST_PROFILE, snakemake
+from conftest import TEST_PROFILE, require_tools, snakemake
 
 from flowmo.config import REPO_ROOT
 
@@ -19,20 +18,10 @@ PAGES = (9, 14)  # measured: 11 pages on the test profile's results
 OVERFULL_PT = 10.0
 
 
-def _tex_live():
-    if shutil.which("latexmk") and shutil.which("pdftotext"):
-        return
-    if os.geteuid() != 0 or not shutil.which("apt-get"):
-        pytest.skip("TeX Live is not installed, and installing it needs apt as root (bash install.sh --paper)")
-    proc = subprocess.run(["bash", str(REPO_ROOT / "install.sh"), "--paper"], capture_output=True, text=True)
-    if proc.returncode != 0 or not shutil.which("latexmk"):
-        pytest.skip(f"bash install.sh --paper could not install TeX Live here: {proc.stderr[-600:]}")
-
-
 @pytest.fixture(scope="module")
 def paper(workdir):
     """The test profile's run with its paper built (the workflow's own rule)."""
-    _tex_live()
+    require_tools("TeX Live")
     snakemake(workdir, "paper/flowmo-wm.pdf", "--configfile", str(TEST_PROFILE))
     log = (workdir / "results" / "logs" / "paper" / "latex.log").read_text(errors="replace")
     text = subprocess.run(["pdftotext", "-layout", str(workdir / "paper" / "flowmo-wm.pdf"), "-"],

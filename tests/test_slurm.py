@@ -1,7 +1,8 @@
 """The SLURM profile on a real single-node SLURM cluster on localhost (Debian's slurm-wlm and munge).
 
-The test installs the two packages where they are missing (it needs root and Debian's package registry;
-without either it is skipped, saying why), starts munged, slurmctld and slurmd on this machine, runs the
+The suite installs the two packages where they are missing (conftest's SYSTEM_TOOLS, before any test runs; it
+needs root and Debian's package registry: without either, or with FLOWMO_TESTS_NO_INSTALL set, the test is
+skipped, saying why), starts munged, slurmctld and slurmd on this machine, runs the
 quick test profile (`tests/quick.yaml`) through `profiles/slurm` (adapted to a 2-CPU node without GPUs or
 accounting), and checks the outputs equal those of a local run of it.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import QUICK_PROFILE, rule_threads, snakemake_cmd
+from conftest import QUICK_PROFILE, require_tools, rule_threads, snakemake_cmd
 from test_resilience import outputs
 
 from flowmo.config import REPO_ROOT
@@ -49,18 +50,6 @@ PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 """
 
 
-def _install():
-    if all(shutil.which(t) for t in ("slurmctld", "slurmd", "sbatch", "squeue", "munged")):
-        return
-    if os.geteuid() != 0 or not shutil.which("apt-get"):
-        pytest.skip("SLURM test skipped: slurm-wlm and munge are not installed and this user cannot apt-get them")
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "slurm-wlm", "munge"]):
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
-        if proc.returncode != 0:
-            pytest.skip(f"SLURM test skipped: `{' '.join(cmd)}` failed: {proc.stderr.strip()[-300:]}")
-
-
 def _munge_answers():
     """Whether a munged answers on the default socket: a socket file alone may be a dead daemon's."""
     return subprocess.run(["munge", "-n"], capture_output=True).returncode == 0
@@ -68,7 +57,7 @@ def _munge_answers():
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    _install()
+    require_tools("SLURM")
     d = tmp_path_factory.mktemp("slurm")
     for sub in ("state", "spool"):
         (d / sub).mkdir()

@@ -65,9 +65,12 @@ def _config(args, stage):
 def run(stage: str, args) -> None:
     st = STAGES[stage]
     if st.device:  # before torch starts CUDA: one GPU of its own where there are several
-        from flowmo.device import claim_gpu
+        from flowmo.device import REQUIRE_CUDA_VARIABLE, claim_gpu, require_cuda, required_by_run
 
         claim_gpu(log=lambda message: print(message, flush=True))
+        if required_by_run():  # a run given GPUs stops at its first torch job rather than train on the CPU
+            require_cuda(f"this run was given GPUs (--resources gpu=N, as profiles/gpu gives; "
+                         f"{REQUIRE_CUDA_VARIABLE}=0 runs its torch jobs on the CPU anyway)")
     if st.torch and args.threads:
         import torch
 

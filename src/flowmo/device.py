@@ -9,8 +9,43 @@ class DeviceError(FlowmoError, RuntimeError):
     """A device setting that this machine cannot honour."""
 
 
+#: "1" in a torch-on-device job's environment: the job stops at its start where torch sees no CUDA device. The
+#: workflow sets it for a run given GPUs as a resource (``--resources gpu=N``, as profiles/gpu does), unless the
+#: environment already sets it; "0" runs such a run's torch jobs wherever torch runs, the CPU included.
+REQUIRE_CUDA_VARIABLE = "FLOWMO_REQUIRE_CUDA"
+
+
+def cuda_fix() -> str:
+    """Why this torch sees no CUDA device and what to do, in one sentence: a CPU build names the install of the
+    CUDA build; a CUDA build names the driver."""
+    import torch
+
+    if torch.version.cuda is None:
+        return (f"this torch ({torch.__version__}) is a CPU build; install the CUDA build of the same version "
+                f"with `bash install.sh --gpu`")
+    return (f"this torch ({torch.__version__}) is built for CUDA {torch.version.cuda} but finds no usable GPU; "
+            f"check that `nvidia-smi` lists one, that the NVIDIA driver is new enough for CUDA "
+            f"{torch.version.cuda}, and CUDA_VISIBLE_DEVICES")
+
+
+def require_cuda(why: str) -> None:
+    """Stop, naming ``why`` CUDA was required and the fix, where torch sees no CUDA device."""
+    import torch
+
+    if not torch.cuda.is_available():
+        raise DeviceError(f"{why}, but torch sees no CUDA device: {cuda_fix()}")
+
+
+def required_by_run() -> bool:
+    """Whether this job's run requires CUDA of its torch jobs (``REQUIRE_CUDA_VARIABLE``)."""
+    import os
+
+    return os.environ.get(REQUIRE_CUDA_VARIABLE, "0") == "1"
+
+
 def resolve_device(setting: str, key: str):
-    """``auto``: CUDA where available, else the CPU; ``cpu``; ``cuda`` (refused without a CUDA device).
+    """``auto``: CUDA where available, else the CPU; ``cpu``; ``cuda`` (refused without a CUDA device, naming
+    the fix).
 
     ``key`` names the setting in the error message.
     """
@@ -18,8 +53,8 @@ def resolve_device(setting: str, key: str):
 
     if setting == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if setting == "cuda" and not torch.cuda.is_available():
-        raise DeviceError(f"{key} is 'cuda' but no CUDA device is available")
+    if setting == "cuda":
+        require_cuda(f"{key} is 'cuda'")
     return torch.device(setting)
 
 

@@ -90,6 +90,9 @@ STAGES = {
                            ("seed", "sim", "data", "render", "windows", "models", "train", "eval", "plan")),
     "claims": Stage("flowmo.claims.report:write_claims", "judge each of the paper's claims: verdict and interval",
                     ("seed", "sim", "data", "render", "windows", "models", "train", "eval", "plan")),
+    # run by the claims rule after the claims check: the run manifest beside results/claims.csv
+    "manifest": Stage("flowmo.manifest:write_manifest", "the run manifest: commit, profile and config "
+                      "fingerprint, machine, versions, the models' training devices"),
     "paper": Stage("flowmo.paper.build:build_paper", "the paper's PDF with latexmk"),
     "conda_env": Stage("flowmo.condaenv:write_conda_env", "the rules' conda environment from environment.lock"),
     "inspect_dataset": Stage("flowmo.data:describe_dataset", "verify a dataset against its manifest"),

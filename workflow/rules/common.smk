@@ -7,6 +7,7 @@ import sys
 from flowmo.figures import FIGURES, TABLES
 from flowmo.figures import entries as output_entries, inputs_of as output_files
 from flowmo.config import RUN_CONFIG_VARIABLE, validate as validate_config, write_run_config
+from flowmo.device import REQUIRE_CUDA_VARIABLE
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SEED_DIR_PATTERN, SPLITS, TASKS
 from flowmo.names import seed_dir, seed_of
 from flowmo.stages import STAGES, job_config
@@ -19,6 +20,13 @@ os.environ[RUN_CONFIG_VARIABLE] = str(write_run_config(config, os.path.join(".sn
 # Rules call `flowmo`; the bin folder of the Python that runs Snakemake goes first on PATH, so the
 # workflow works from a virtualenv whether or not it is activated.
 os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
+
+# A run given GPUs as a resource (`--resources gpu=N`, as profiles/gpu gives) means its torch jobs for them: each
+# such job then stops at its start, naming the fix, where torch sees no CUDA device, rather than run a paper-size
+# training on the CPU for days. FLOWMO_REQUIRE_CUDA=0 in the environment runs them on the CPU anyway.
+_gpus = workflow.global_resources.get("gpu")
+_gpus = getattr(_gpus, "value", _gpus)  # Snakemake 9 holds a Resource, earlier ones the number
+os.environ.setdefault(REQUIRE_CUDA_VARIABLE, "1" if isinstance(_gpus, (int, float)) and _gpus > 0 else "0")
 
 
 wildcard_constraints:

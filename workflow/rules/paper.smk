@@ -52,13 +52,27 @@ CLAIM_INPUTS = {
 }
 
 
+import shlex
+from flowmo.manifest import profile_files
+
+# The run manifest's inputs (flowmo.manifest): the config files this run merged, in order, the run config they
+# made (its name is its hash: a config change reruns the rule) and every model file, for its training device.
+MANIFEST_MODELS = {**MODEL_FILES, **{f"{m}_seed{s}": path for (m, s), path in EXTRA_MODEL_FILES.items()}}
+PROFILE_FILES = profile_files(workflow.configfiles, workflow.overwrite_configfiles)
+RUN_CONFIG = os.environ[RUN_CONFIG_VARIABLE]
+MANIFEST_ARGS = " ".join([*map(shlex.quote, PROFILE_FILES), in_args(MANIFEST_MODELS), f"--in run_config={RUN_CONFIG}"])
+
+
 rule claims:
     input:
         **CLAIM_INPUTS,
+        **{f"model_{key}": path for key, path in MANIFEST_MODELS.items()},
         module=figure_module("claims"),
+        manifest_module=os.path.join(PACKAGE, "manifest.py"),
     output:
         csv="results/claims.csv",
         md=report("results/claims.md", caption="../report/claims.rst", category="Claims"),
+        manifest="results/manifest.json",
     log:
         "results/logs/paper/claims.log",
     benchmark:
@@ -68,8 +82,10 @@ rule claims:
     params:
         ins=in_args(CLAIM_INPUTS),
         cfg=job("claims"),
+        manifest=MANIFEST_ARGS,
     shell:
-        "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1"
+        "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1 && "
+        "flowmo manifest {params.manifest} --out manifest={output.manifest} >> {log} 2>&1"
 
 
 from flowmo.paper.build import paper_inputs

@@ -334,7 +334,8 @@ properties:
       batch: {type: integer, minimum: 1, description: "windows per inference chunk"}
       bootstrap: {type: integer, minimum: 10, description: "bootstrap resamples over episodes"}
       probe_alphas:
-        description: "ridge penalties: logspace(low, high, count)"
+        description: "the probes' ridge penalties, logspace(low, high, count): the grid of their cross-validation
+          grouped by episode; a penalty chosen at an edge is refused unless the error is flat there (PROTOCOL 11)"
         type: array
         items: {type: number}
         minItems: 3

@@ -78,7 +78,8 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
                      "; ".join(value_text(v, j["comparable"]) for v in j["values"]), j["note"], c.statistic, c.source])
     write_csv(csv, COLUMNS, rows)
     lines = summary_lines(judged, profile)
-    out = [f"# {lines[0]}", "", f"**{lines[1]}**", "",
+    # the summary first, in two lines (`head -2 results/claims.md`): the title, then Table 1's line
+    out = [f"# {lines[0]}", f"**{lines[1]}**", "",
            "Verdicts (`flowmo.claims`, paper/PROTOCOL.md): *reproduced*: the claim's direction is "
            "significant at 95 % and its values are within tolerance of the paper's; *direction*: significant, "
            "values outside tolerance or not comparable at this profile; *direction, magnitude not reproduced*: "
@@ -113,7 +114,7 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
 
 def figure_cells(ev: Evidence) -> list[str]:
     """The figures' cells with their 95 % Wilson intervals, as the claims report's last section: per-task
-    success of the learned planners (Figure 3B/C) and failure per (method, boat, flow family) (the heatmap).
+    success of the learned planners (Figure 4B/C) and failure per (method, boat, flow family) (the heatmap).
     The paper prints neither as numbers, so they are reported, not judged."""
     out = ["## The figures' cells (reported, not judged: the paper prints no numbers for them)", ""]
     if len(ev.seeds) > 1:
@@ -125,8 +126,8 @@ def figure_cells(ev: Evidence) -> list[str]:
         return ev.wilson(k, n).text("{:.1f}") + f" (n = {n})"
 
     for title, methods, by, rate in (
-            ("Per-task success % of the learned planners (Figure 3B/C)", PAPER_MODELS, 0, lambda s: s),
-            ("Failure % per flow family (the heatmap, Figure 4)", PAPER_METHODS, 1, lambda s: 1 - s)):
+            ("Per-task success % of the learned planners (Figure 4B/C)", PAPER_MODELS, 0, lambda s: s),
+            ("Failure % per flow family (the heatmap, Figure 5)", PAPER_METHODS, 1, lambda s: 1 - s)):
         for b in BOATS:
             levels = list(dict.fromkeys(k[by] for k in ev.grid[("learned", b)]))
             out += [f"### {title}: {b}", "", "| method | " + " | ".join(levels) + " |",

@@ -1,0 +1,244 @@
+"""The run manifest, ``results/manifest.json``: what made a run, for a reviewer who compares it with another.
+
+Written by the claims rule beside ``results/claims.csv`` (``flowmo manifest``). It records
+
+* ``repository``: the commit of the workflow's checkout and whether its tree was clean (``git status``: every
+  change to a tracked file and every file git neither tracks nor ignores, listed in ``changes``); where the
+  checkout is not a git repository of its own (a copy, an unpacked archive) or git is missing, ``commit``,
+  ``clean`` and ``changes`` are null and ``reason`` says why;
+* ``profile``: the config files the run merged, in order (repository-relative where they lie in it), the
+  profile they make (``flowmo.claims.verdicts.profile_name``), the run config's fingerprint (the hash that names
+  ``.snakemake/flowmo/config-<hash>.json``, ``flowmo.config.write_run_config``), whether merging the files gives
+  that config (not where ``--config`` changed a value on the command line) and the training seeds;
+* ``machine``: the CPU's model, its vector flags (AVX2, AVX-512 and the rest, from ``/proc/cpuinfo``; null on a
+  system without it), the kernels torch picked for it, its logical cores, and the GPUs this job sees, with the
+  driver (torch.cuda, or nvidia-smi; null without one);
+* ``software``: the Python, torch, numpy, Snakemake and flowmo versions;
+* ``models``: each model file's model, training seed, steps and the device it was trained on (``trained_on``).
+
+It holds no time and no path outside the repository but a config file's that lies there, so the same commit on
+the same machine gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+from flowmo.config import REPO_ROOT
+
+FORMAT = "flowmo-run-manifest"
+VERSION = 1
+#: The flags of /proc/cpuinfo that name vector instruction sets (x86's "flags", Arm's "Features").
+VECTOR_PREFIXES = ("sse", "ssse", "avx", "fma", "f16c", "amx", "asimd", "sve", "neon")
+
+
+def profile_files(configfiles, command_line, root=REPO_ROOT) -> list[str]:
+    """The config files a Snakemake run merged, in merge order: the Snakefile's ``configfile:`` first, then the
+    ``--configfile`` ones (``workflow.configfiles`` lists the command line's first, ``command_line`` is
+    ``workflow.overwrite_configfiles``). Each is repository-relative where it lies in ``root``, else absolute,
+    so two ways of naming one file give one name."""
+    configfiles, command_line = [str(f) for f in configfiles], [str(f) for f in command_line]
+    if configfiles[:len(command_line)] == command_line:
+        own = configfiles[len(command_line):]
+    else:
+        own = [f for f in configfiles if f not in command_line]
+    return [_name(f, root) for f in (*own, *command_line)]
+
+
+def _name(path, root) -> str:
+    full = Path(path).absolute().resolve()
+    try:
+        return full.relative_to(Path(root).resolve()).as_posix()
+    except ValueError:
+        return str(full)
+
+
+def _git(root: Path, *args) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("GIT_")}  # the checkout's own git, not a caller's
+    return subprocess.run(["git", "--no-optional-locks", "-C", str(root), *args], capture_output=True, text=True,
+                          env=env, timeout=60)
+
+
+def repository(root=REPO_ROOT) -> dict:
+    """The checkout's commit and state: ``commit``, ``clean``, ``changes`` (``git status --porcelain`` lines,
+    sorted) and ``reason`` (null, or why the first three are null)."""
+    root = Path(root).resolve()
+
+    def unknown(reason: str) -> dict:
+        return {"commit": None, "clean": None, "changes": None, "reason": reason}
+
+    if shutil.which("git") is None:
+        return unknown("git is not installed")
+    try:
+        top = _git(root, "rev-parse", "--show-toplevel")
+        if top.returncode != 0:
+            message = (top.stderr.strip().splitlines() or [""])[0]
+            return unknown("not a git checkout" if "not a git repository" in message
+                           else f"git could not read the checkout: {message}")
+        if Path(top.stdout.strip()).resolve() != root:
+            return unknown(f"not a git checkout of its own: it lies inside the git repository {top.stdout.strip()}")
+        head = _git(root, "rev-parse", "--verify", "-q", "HEAD")
+        if head.returncode != 0:
+            return unknown("the git checkout has no commit yet")
+        status = _git(root, "status", "--porcelain=v1", "--untracked-files=normal")
+        if status.returncode != 0:
+            return unknown(f"git status failed: {(status.stderr.strip().splitlines() or [''])[0]}")
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return unknown(f"git did not answer: {type(e).__name__}: {e}")
+    changes = sorted(line for line in status.stdout.splitlines() if line.strip())
+    return {"commit": head.stdout.strip(), "clean": not changes, "changes": changes, "reason": None}
+
+
+def _cpuinfo(path="/proc/cpuinfo") -> tuple[str | None, list[str] | None]:
+    """The CPU's model name and its flags from ``path`` (Linux); (None, None) where it cannot be read."""
+    try:
+        text = Path(path).read_text(errors="replace")
+    except OSError:
+        return None, None
+    fields: dict[str, str] = {}
+    for line in text.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip().lower(), value.strip())  # the first processor's
+    name = next((fields[k] for k in ("model name", "hardware", "cpu model") if fields.get(k)), None)
+    flags = fields.get("flags", fields.get("features"))
+    return name, (sorted(set(flags.split())) if flags is not None else None)
+
+
+def machine(cpuinfo="/proc/cpuinfo") -> dict:
+    """The CPU (model, vector flags, torch's kernel level, logical cores) and the GPUs this process sees."""
+    name, flags = _cpuinfo(cpuinfo)
+    return {
+        "system": platform.system(),
+        "arch": platform.machine(),
+        "cpu": name or platform.processor() or platform.machine() or None,
+        "cores": os.cpu_count(),
+        "avx2": None if flags is None else "avx2" in flags,
+        "avx512": None if flags is None else "avx512f" in flags,
+        "vector_flags": None if flags is None else [f for f in flags if f.startswith(VECTOR_PREFIXES)],
+        "torch_cpu_capability": _torch_cpu_capability(),
+        "gpus": gpus(),
+    }
+
+
+def _torch_cpu_capability() -> str | None:
+    """The vector kernels torch runs on this CPU (``DEFAULT``, ``AVX2``, ``AVX512``; ``ATEN_CPU_CAPABILITY``
+    lowers it), on which a float sum's order, and so an output's bytes, depend."""
+    try:
+        import torch
+
+        return str(torch.backends.cpu.get_cpu_capability())
+    except (ImportError, AttributeError, RuntimeError):
+        return None
+
+
+def _nvidia_smi() -> list[tuple[str, str]]:
+    exe = shutil.which("nvidia-smi")
+    if exe is None:
+        return []
+    try:
+        out = subprocess.run([exe, "--query-gpu=name,driver_version", "--format=csv,noheader"], capture_output=True,
+                             text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return []
+    if out.returncode != 0:
+        return []
+    rows = [tuple(part.strip() for part in line.split(",")) for line in out.stdout.splitlines() if line.strip()]
+    return [(r[0], r[1]) for r in rows if len(r) >= 2]
+
+
+def gpus() -> list[dict] | None:
+    """Each GPU this process sees: its name and the driver's version (null where nvidia-smi is missing), and the
+    CUDA version torch was built with; from torch.cuda, else nvidia-smi's list; null where there is none."""
+    smi = _nvidia_smi()
+    driver = smi[0][1] if smi else None  # one driver serves every GPU of a machine
+    try:
+        import torch
+
+        if torch.cuda.is_available():
+            return [{"name": torch.cuda.get_device_name(i), "driver": driver, "cuda": torch.version.cuda}
+                    for i in range(torch.cuda.device_count())]
+    except Exception:  # noqa: BLE001 - a broken CUDA setup records what nvidia-smi sees rather than stopping
+        pass
+    return [{"name": name, "driver": version, "cuda": None} for name, version in smi] or None
+
+
+def _version(package: str) -> str | None:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def software() -> dict:
+    return {"python": platform.python_version(), **{p: _version(p) for p in ("torch", "numpy", "snakemake",
+                                                                             "flowmo")}}
+
+
+def profile(run_config, files, root=REPO_ROOT) -> dict:
+    """The profile of the run config ``run_config`` (a ``write_run_config`` file) and the ``files`` it merged."""
+    from flowmo.claims.verdicts import profile_name
+    from flowmo.config import ConfigError, load, read_run_config
+
+    cfg = read_run_config(run_config)
+    gives = None
+    if files:
+        paths = [p if Path(p).is_absolute() else Path(root) / p for p in files]
+        try:
+            gives = json.loads(json.dumps(load(paths))) == cfg  # compared as the run config stores it (JSON)
+        except ConfigError:
+            gives = False
+    return {"name": profile_name(cfg), "files": list(files), "fingerprint": Path(run_config).stem.split("-", 1)[1],
+            "files_give_fingerprint": gives, "training_seeds": list(cfg["train"]["seeds"])}
+
+
+def models(files: dict) -> dict:
+    """Each model file (by its path as given): its model, training seed, steps and training device."""
+    from flowmo.checkpoints import MODEL_FORMAT, load_checkpoint
+
+    out = {}
+    for path in sorted(str(p) for p in files.values()):
+        obj = load_checkpoint(path, MODEL_FORMAT)
+        out[path] = {"model": obj["model"], "train_seed": int(obj.get("train_seed", 0)), "step": int(obj["step"]),
+                     "trained_on": obj.get("trained_on")}
+    return out
+
+
+def build_manifest(*configfiles, run_config, repo=None, cpuinfo="/proc/cpuinfo", **model_files) -> dict:
+    """The manifest as a dict (``write_manifest`` writes it)."""
+    root = REPO_ROOT if repo is None else Path(repo)
+    return {"format": FORMAT, "version": VERSION, "repository": repository(root),
+            "profile": profile(run_config, [str(f) for f in configfiles], root), "machine": machine(cpuinfo),
+            "software": software(), "models": models(model_files)}
+
+
+def manifest_text(manifest: dict) -> str:
+    return json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+
+
+def write_manifest(*configfiles, manifest, run_config, repo=None, **model_files) -> str:
+    """Write the run manifest to ``manifest`` (atomically) and return its summary line. ``configfiles``: the
+    config files the run merged, in order (``profile_files``); ``run_config``: the run config they made;
+    ``model_files``: the models whose training device it records (any keys); ``repo``: the workflow's checkout
+    (default: the one this package lies in)."""
+    from flowmo.io import atomic_write_text
+
+    m = build_manifest(*configfiles, run_config=run_config, repo=repo, **model_files)
+    atomic_write_text(manifest, manifest_text(m))
+    return summary(m)
+
+
+def summary(m: dict) -> str:
+    """One line: commit and state, profile, CPU and GPU, torch."""
+    r, p, c = m["repository"], m["profile"], m["machine"]
+    where = f"commit {r['commit'][:12]} ({'clean' if r['clean'] else 'with changes'})" if r["commit"] else \
+        f"no commit ({r['reason']})"
+    gpu = ", ".join(g["name"] for g in c["gpus"]) if c["gpus"] else "no GPU"
+    return (f"Manifest: {where}; profile {p['name']} ({' + '.join(p['files']) or 'no config files'}, config "
+            f"{p['fingerprint']}); {c['cpu']}, {c['cores']} cores, {gpu}; torch {m['software']['torch']}")
