@@ -17,6 +17,12 @@
 # (.snakemake/flowmo/gpu-locks/<gpu>.lock, held until it exits) and sets CUDA_VISIBLE_DEVICES to it alone
 # (flowmo.device.claim_gpu). A job started with CUDA_VISIBLE_DEVICES already set picks among those GPUs.
 #
+# Without CUDA it stops. A run given GPUs (this profile's `gpu=1`, or `--resources gpu=N`) stops at its first
+# torch job where torch sees no CUDA device, its log naming the fix (a CPU build of torch: `bash install.sh
+# --gpu`; a CUDA build: the driver), rather than train at the paper's sizes on the CPU for days; so does any
+# run whose config says `train.device: cuda` (flowmo.device.require_cuda). FLOWMO_REQUIRE_CUDA=0 in the
+# environment runs the torch jobs on the CPU anyway.
+#
 # No `group:` here: Snakemake runs each job of a group as its own process, so grouping learned cells would
 # not save their start-up (importing torch and creating a CUDA context, a few seconds a cell); a cell
 # already batches its 50 episodes into one decision of 50 x 512 candidates, which is enough to fill a GPU.

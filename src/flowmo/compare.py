@@ -107,7 +107,7 @@ def read_prediction(root) -> dict:
     path, out = Path(root) / PREDICTION, {}
     for i, r in enumerate(_rows(root, PREDICTION), 1):
         h = _number(path, i, r, "h")
-        if h != int(h):
+        if not h.is_integer():  # nan and inf too (int() of either raises)
             raise CompareError(f"{path}: row {i}, column h: {r['h']!r} is not a whole horizon")
         out[r["model"], r["metric"], int(h)] = Interval(*(_number(path, i, r, c) for c in ("mean", "lo", "hi")))
     return out
@@ -121,7 +121,7 @@ def read_planning(root) -> dict:
     path, out = Path(root) / PLANNING, {}
     for i, r in enumerate(_rows(root, PLANNING), 1):
         n, k = _number(path, i, r, "episodes"), _number(path, i, r, "successes")
-        if not (n >= 1 and 0 <= k <= n and n == int(n) and k == int(k)):
+        if not (n >= 1 and 0 <= k <= n and n.is_integer() and k.is_integer()):  # not nan, not inf
             raise CompareError(f"{path}: row {i}: {r['successes']!r} successes of {r['episodes']!r} episodes")
         lo, hi = (float(x) for x in wilson(k, n))
         out[r["method"], r["boat"], r["task"], r["flow"]] = {
@@ -216,11 +216,12 @@ def _line(mark: bool, label: str, a: str, b: str) -> str:
 
 
 def _order(*names):
-    """A sort key for tuples of names: each in its canonical order (``flowmo.names``), unknown names after."""
+    """A sort key for tuples of names: each in its canonical order (``flowmo.names``), unknown names after (a
+    number, a horizon, by its value)."""
     ranks = [{n: i for i, n in enumerate(group)} for group in names]
 
     def key(item):
-        return tuple((r.get(x, len(r)), str(x)) for r, x in zip(ranks, item))
+        return tuple((r.get(x, len(r)), x if isinstance(x, int) else str(x)) for r, x in zip(ranks, item))
     return key
 
 
