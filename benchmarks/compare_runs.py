@@ -1,10 +1,10 @@
 """A run beside a reference run: prediction, planning and claims, each value with both intervals, marked where
 they do not overlap.
 
-A reviewer's run against the reference run of its profile, and the reference made from a run:
+One run against another (a results tree, or the summaries ``--save`` kept of one), and those summaries kept:
 
-    .venv/bin/python benchmarks/compare_runs.py reference/default results
-    .venv/bin/python benchmarks/compare_runs.py --save reference/default results
+    .venv/bin/python benchmarks/compare_runs.py runs/before results
+    .venv/bin/python benchmarks/compare_runs.py --save runs/before results
 
 The comparison reads four summary files of each folder (``flowmo.compare.REFERENCE_FILES``): ``manifest.json``
 (the two runs' differences in commit, machine, versions and profile are printed first), ``eval/prediction.csv``
@@ -13,7 +13,7 @@ shown, and every horizon is counted), ``plan/summary.csv`` (each method's succes
 with its 95 % Wilson interval; Table 1's distance, energy and steps beside) and ``claims.csv`` (each claim's
 effect with its 95 % interval and its verdict, and both runs' two claims lines). A value whose two intervals do
 not overlap is marked ``*``; ``--marked`` prints only those. A reference is those four files, copied by
-``--save`` into ``reference/<name>/`` under their ``results/`` paths (some 100 kB at the default profile). Two
+``--save`` into the folder it names, under their ``results/`` paths (some 100 kB at the default profile). Two
 whole ``results/`` folders compare the same way (a change whose effect is the question, before and after); a
 folder that holds ``plan/episodes.csv`` adds the exact McNemar test of each learned method against FlowMo-WM on
 the same episodes.
@@ -33,7 +33,7 @@ from flowmo.compare import CompareError, compare, mcnemar_lines, read_run, save_
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("reference", type=Path, help="the reference: reference/<name>, or a whole results/ folder; "
+    ap.add_argument("reference", type=Path, help="the reference: a folder --save wrote, or a whole results/ folder; "
                                                  "with --save, where to write it")
     ap.add_argument("run", type=Path, help="the run's results/ folder")
     ap.add_argument("--save", action="store_true", help="copy the run's summaries into REFERENCE instead")
