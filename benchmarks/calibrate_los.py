@@ -22,6 +22,7 @@ from flowmo.io import write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, TASKS
 from flowmo.plan.calibration import CALIBRATION_COLUMNS, PAPER_LOS, calibration_rows, flow_strength
 from flowmo.plan.cell import grid_episodes
+from flowmo.plan.los import LOSSettings
 from flowmo.plan.runner import run_los
 
 
@@ -33,6 +34,7 @@ def main():
     args = ap.parse_args()
     cfg = load([REPO_ROOT / "config/config.yaml", *args.profile])
     dt, sub = cfg["sim"]["dt"], cfg["sim"]["substeps"]
+    settings = LOSSettings.from_config(cfg["plan"]["los"])
     rows, t0 = [], time.perf_counter()
 
     for boat in BOATS:
@@ -43,7 +45,7 @@ def main():
         print(f"  {'controller':24s} {'success % [95% CI]':>24s} {'paper':>6s}   {'dist':>6s} {'paper':>6s}   "
               f"{'energy':>7s} {'paper':>6s}   {'steps':>6s} {'paper':>6s}")
         for m in LOS_METHODS:
-            res = run_los(m, [boat] * len(insts), params, flows, insts, dt, sub)
+            res = run_los(m, [boat] * len(insts), params, flows, insts, dt, sub, settings)
             got = calibration_rows(boat, m, res["success"], res["final_distance"], res["energy"],
                                    res["steps"].astype(np.float64), task_of, flow_of, strength)
             rows += got

@@ -159,6 +159,12 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
   flows: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
           random_fourier]
   device: auto                   # learned cells: auto (cuda if available), cpu or cuda
+  los:                           # the LOS controllers' details the paper does not state, the same for every
+                                 # LOS controller of a boat (flowmo.plan.los.LOSSettings; PROTOCOL 15)
+    cruise: {twin: 1.0, triangle: 1.0}       # surge command held far from the goal
+    slow_radius: {twin: 8.0, triangle: 1.5}  # [m] within it the surge command falls with the goal distance
+    cross_track_sway: 0.0        # triangle: sideways force per m of cross-track error, every controller
+    cross_track_damping: 0.0     # triangle: ... per m/s of cross-track velocity
   planner:                       # the one sampling planner of the four learned methods
     candidates: 32               # paper: 512 (PROTOCOL 16: the ceiling and cost of each budget tried)
     horizon: 45                  # the paper's: the twin must turn before it can move where it is going

@@ -6,11 +6,14 @@ import pytest
 from conftest import floor_episodes
 
 from flowmo.config import default_config
-from flowmo.plan.los import LOS_METHODS, LOSController
+from flowmo.plan.los import LOS_METHODS, LOSController, LOSSettings
 from flowmo.plan.runner import run_los
 from flowmo.plan.tasks import GOAL_RADIUS, TASKS, sample_task
 from flowmo.seeding import rng_for
 from flowmo.sim import BOATS, Flow, make_flow, sample_vehicle
+
+#: The default profile's LOS settings (plan.los).
+SETTINGS = LOSSettings.from_config(default_config()["plan"]["los"])
 
 
 @pytest.mark.parametrize("boat", BOATS)
@@ -20,7 +23,7 @@ def test_every_los_controller_reaches_a_goal_without_flow(method, boat):
     n = 6
     insts = [sample_task("reach", rng) for _ in range(n)]
     params = np.stack([sample_vehicle(boat, rng).values for _ in range(n)])
-    res = run_los(method, [boat] * n, params, [Flow("none", {})] * n, insts, 0.1, 2)
+    res = run_los(method, [boat] * n, params, [Flow("none", {})] * n, insts, 0.1, 2, SETTINGS)
     assert res["success"].all(), res["final_distance"]
     assert np.all(res["final_distance"] < GOAL_RADIUS)
     assert np.all(res["steps"] < 300) and np.all(res["energy"] > 0)
@@ -53,7 +56,7 @@ def test_current_estimate_converges_to_a_uniform_current_on_the_nominal_boat():
     flow = make_flow("uniform", rng)
     true = flow.velocity(np.array([[5.0, 5.0]]))[0]
     dyn = Dynamics(["twin"], params, [flow], 0.1, 2)
-    ctrl = LOSController("estimator_los", ["twin"], 0.1)
+    ctrl = LOSController("estimator_los", ["twin"], 0.1, SETTINGS)
     state = np.zeros((1, STATE_DIM))
     state[0, :3] = (1.0, 5.0, 0.0)
     for _ in range(70):  # toward a far goal at full surge (7 s, still inside the workspace)
@@ -72,14 +75,14 @@ def test_runs_are_deterministic_and_oracle_needs_the_flow():
     insts = [sample_task("square", rng) for _ in range(3)]
     params = np.stack([sample_vehicle("triangle", rng).values for _ in range(3)])
     flows = [make_flow("vortex", rng) for _ in range(3)]
-    a = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2)
-    b = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2)
+    a = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2, SETTINGS)
+    b = run_los("oracle_los", ["triangle"] * 3, params, flows, insts, 0.1, 2, SETTINGS)
     assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in a)
-    ctrl = LOSController("oracle_los", ["twin"], 0.1)
+    ctrl = LOSController("oracle_los", ["twin"], 0.1, SETTINGS)
     with pytest.raises(ValueError, match="true local flow"):
         ctrl.act(np.zeros((1, 3)), np.zeros((1, 2)), np.ones((1, 2)))
     with pytest.raises(ValueError, match="unknown LOS method"):
-        LOSController("magic_los", ["twin"], 0.1)
+        LOSController("magic_los", ["twin"], 0.1, SETTINGS)
 
 
 def test_route_cost_rewards_progress_past_waypoints():
@@ -110,7 +113,8 @@ NOFLOW_TWIN_CEILING = 22
 @pytest.mark.parametrize("boat", BOATS)
 def test_los_controllers_reach_their_pinned_floor_and_the_oracle_beats_no_flow(boat):
     insts, params, flows = floor_episodes(boat, 4)
-    success = {m: run_los(m, [boat] * len(insts), params, flows, insts, 0.1, 2)["success"] for m in LOS_METHODS}
+    success = {m: run_los(m, [boat] * len(insts), params, flows, insts, 0.1, 2, SETTINGS)["success"]
+               for m in LOS_METHODS}
     for m, floor in LOS_FLOORS[boat].items():
         assert success[m].sum() >= floor, f"{m} on the {boat}: {success[m].sum()}/{len(insts)} < floor {floor}"
         per_task = success[m].reshape(len(TASKS), -1).sum(1)
@@ -121,3 +125,56 @@ def test_los_controllers_reach_their_pinned_floor_and_the_oracle_beats_no_flow(b
         n = {m: int(s.sum()) for m, s in success.items()}
         assert n["noflow_los"] <= NOFLOW_TWIN_CEILING, f"No-Flow LOS no longer fails under flow: {n}"
         assert n["noflow_los"] < n["pid_los"] < n["estimator_los"], f"the paper's order is lost: {n}"
+
+
+#: plan.los at the values the controllers had as constants before they were settings.
+FIXED_DETAILS = LOSSettings(cruise={"twin": 1.0, "triangle": 1.0}, slow_radius={"twin": 8.0, "triangle": 1.5})
+
+
+@pytest.mark.parametrize("method", LOS_METHODS)
+def test_the_settings_at_the_former_constants_give_the_former_commands_bit_for_bit(method):
+    """Both boats in one batch, in strong flows, through every task's goals: the controller with ``plan.los`` at
+    the former constants and the former controller (``tests/los_fixed_details.py``) give the same commands,
+    every step, bit for bit (signs of zeros included: the trajectories store them)."""
+    from los_fixed_details import LOSController as Former
+
+    from flowmo.plan.runner import run_episodes
+
+    commands = {}
+    for name, make in (("now", lambda boats: LOSController(method, boats, 0.1, FIXED_DETAILS)),
+                       ("former", lambda boats: Former(method, boats, 0.1))):
+        got = []
+        for boat in BOATS:
+            insts, params, flows = floor_episodes(boat, 1)
+            ctrl = make([boat] * len(insts))
+
+            def policy(t, state, tracker, dyn, ctrl=ctrl):
+                flow = dyn.flow.velocity(state[dyn.order, :2])[dyn.inverse] if method == "oracle_los" else None
+                return ctrl.act(state[:, :3], tracker.segment_start(), tracker.goal(), flow)
+
+            got.append(run_episodes(policy, [boat] * len(insts), params, flows, insts, 0.1, 2)["actions"])
+        commands[name] = got
+    for now, former in zip(commands["now"], commands["former"]):
+        assert now.shape == former.shape and now.tobytes() == former.tobytes()
+
+
+def test_the_cruise_command_bounds_the_surge_and_the_cross_track_sway_pulls_the_triangle_onto_its_line():
+    """Far from the goal the surge command is the cruise command; the triangle, displaced 2 m left of its
+    segment with no flow, pushes right (negative sway) with cross-track feedback and not without; the twin never
+    pushes sideways."""
+    pose = np.array([[0.0, 2.0, 0.0], [0.0, 2.0, 0.0]])
+    start, goal = np.array([[0.0, 0.0], [0.0, 0.0]]), np.array([[30.0, 0.0], [30.0, 0.0]])
+    slow = LOSSettings(cruise={"twin": 0.6, "triangle": 0.7}, slow_radius={"twin": 8.0, "triangle": 1.5})
+    twin = LOSController("noflow_los", ["twin"], 0.1, slow).act(pose[:1, :], start[:1], goal[:1])
+    assert 0 < (twin[0, 0] + twin[0, 1]) / 2 <= 0.6
+    from flowmo.plan.los import _BINV
+    from flowmo.sim.vehicles import MORPHOLOGIES
+
+    B = MORPHOLOGIES["triangle"].B
+    for gain, pushes in ((0.0, False), (1.5, True)):
+        s = LOSSettings(cruise={"twin": 1.0, "triangle": 0.7}, slow_radius={"twin": 8.0, "triangle": 1.5},
+                        cross_track_sway=gain)
+        cmd = LOSController("noflow_los", ["triangle"], 0.1, s).act(pose[1:, :], start[1:], goal[1:])
+        sway = (cmd @ B.T)[0, 1]  # the wrench the commands make
+        assert (sway < -1e-6) if pushes else abs(sway) < 1e-9, (gain, sway)
+    assert _BINV.shape == (3, 3)

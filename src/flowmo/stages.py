@@ -71,7 +71,7 @@ STAGES = {
     "probes": Stage("flowmo.probes:run_probes", "frozen linear probes of every model's latents",
                     ("seed", "render", "windows", "models", "train", "eval"), torch=True, device=True),
     "plan_cell_los": Stage("flowmo.plan.cell:write_cell", "one LOS cell of the planning grid",
-                           ("seed", "sim", "plan.episodes"), ("method", "boat", "task", "flow")),
+                           ("seed", "sim", "plan.episodes", "plan.los"), ("method", "boat", "task", "flow")),
     "plan_cell_learned": Stage("flowmo.plan.cell:write_cell", "one learned cell of the planning grid",
                                ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.planner"),
                                ("method", "boat", "task", "flow"), torch=True, device=True),

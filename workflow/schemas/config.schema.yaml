@@ -344,7 +344,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, device, planner, overrides]
+    required: [episodes, tasks, flows, device, los, planner, overrides]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -361,6 +361,32 @@ properties:
         minItems: 1
         uniqueItems: true
       device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available)"}
+      los:
+        description: "the LOS controllers' unstated details, the same for every LOS controller of a boat
+          (flowmo.plan.los.LOSSettings, PROTOCOL 15)"
+        type: object
+        additionalProperties: false
+        required: [cruise, slow_radius, cross_track_sway, cross_track_damping]
+        properties:
+          cruise:
+            description: "per boat, the surge command held far from the goal (at least the smallest surge command
+              short of a goal, flowmo.plan.los.MIN_SPEED = 0.15)"
+            type: object
+            additionalProperties: false
+            required: [twin, triangle]
+            properties:
+              twin: {type: number, minimum: 0.15, maximum: 1}
+              triangle: {type: number, minimum: 0.15, maximum: 1}
+          slow_radius:
+            description: "per boat, the distance to the goal [m] within which the surge command falls with it"
+            type: object
+            additionalProperties: false
+            required: [twin, triangle]
+            properties:
+              twin: {type: number, exclusiveMinimum: 0}
+              triangle: {type: number, exclusiveMinimum: 0}
+          cross_track_sway: {type: number, minimum: 0, description: "triangle: sway force per m of cross-track error"}
+          cross_track_damping: {type: number, minimum: 0, description: "triangle: sway force per m/s of cross-track velocity"}
       planner:
         description: the shared sampling planner (cross-entropy method) of the four learned methods
         type: object

@@ -21,6 +21,7 @@ from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, npz_bytes, read_csv_rows, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
 from flowmo.plan.planner import CEMPlanner, PlannerSettings
+from flowmo.plan.los import LOSSettings
 from flowmo.plan.runner import run_los, run_planned
 from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
@@ -89,7 +90,8 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file
     if method in LOS_METHODS:
         if model_file is not None:
             raise PlanError(f"{method} is a LOS controller and takes no model file")
-        res = run_los(method, boats, params, flows, instances, dt, substeps)
+        settings = LOSSettings.from_config(cfg["plan"]["los"])
+        res = run_los(method, boats, params, flows, instances, dt, substeps, settings)
     else:
         if model_file is None:
             raise PlanError(f"{method} is a learned planner and needs its trained model (--in model_file=...)")

@@ -6,11 +6,13 @@ start) to the goal ``b`` with path angle alpha and cross-track error e, the
 desired course is chi_d = alpha - atan((e + kappa e_int) / Delta) (lookahead
 Delta = 1 m); within Delta of the goal, or once past the point Delta
 before it along the segment, the boat aims straight at it.  The surge
-command is proportional to the distance to the goal within the boat's
-slow-down radius (the twin, which overshoots waypoints it meets at speed
-because it can neither brake sideways nor turn on the spot, slows over 8 m;
-the triangle over 1.5 m), so near a goal a current the command cannot
-overcome holds the boat off it (a P law's steady-state error).  A PD (PID)
+command is the boat's cruise command far from the goal and falls in
+proportion to the distance within the boat's slow-down radius (the twin,
+which overshoots waypoints it meets at speed because it can neither brake
+sideways nor turn on the spot, slows over a longer one), so near a goal a
+current the command cannot overcome holds the boat off it (a P law's
+steady-state error).  The triangle, fully actuated, can also correct its
+cross-track error through sway, with or without a flow estimate.  A PD (PID)
 heading law gives the yaw command.  The twin boat turns by differential
 thrust and can only correct drift by heading off its course; the triangle
 allocates [surge, sway, yaw] through B^-1 and can push sideways.
@@ -35,10 +37,14 @@ allocates [surge, sway, yaw] through B^-1 and can push sideways.
 
 Velocities and yaw rate are estimated by differencing successive poses.  The
 gains were calibrated against the paper's LOS block (``paper/PROTOCOL.md``
-section 15, ``benchmarks/calibrate_los.py``).
+section 15, ``benchmarks/calibrate_los.py``); the details the paper does not
+state and that shape its energy and steps are settings, ``plan.los``
+(``LOSSettings``), each the same for every controller of a boat.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,7 +53,6 @@ from flowmo.plan.tasks import GOAL_RADIUS
 from flowmo.sim.vehicles import MORPHOLOGIES, forward_force
 
 LOOKAHEAD = 1.0
-SLOW_RADIUS = {"twin": 8.0, "triangle": 1.5}  # surge falls off in proportion to the goal distance within it [m]
 MIN_SPEED = 0.15  # smallest surge command short of a goal
 KP, KD, KI = 1.5, 0.8, 0.05  # heading law (KI for pid_los only)
 KAPPA = 0.05  # integral LOS gain (pid_los)
@@ -64,6 +69,27 @@ NOMINAL = {"mass": 11.0, "X_u": 3.0, "X_uu": 4.5, "thrust": 3.25}
 TRIANGLE_SURGE, TRIANGLE_YAW = 1.8, 0.5  # the triangle's wrench [surge, sway, yaw] per unit command
 FORWARD_GAIN = {"twin": float(forward_force("twin", 1.0)), "triangle": TRIANGLE_SURGE}
 _BINV = np.linalg.inv(MORPHOLOGIES["triangle"].B)
+
+
+@dataclass(frozen=True)
+class LOSSettings:
+    """The LOS controllers' details the paper does not state (``plan.los``), each the same for every LOS
+    controller of a boat: ``cruise`` (the surge command held far from the goal) and ``slow_radius`` (within
+    it, the command falls in proportion to the distance to the goal [m]) per boat; for the triangle,
+    ``cross_track_sway``, the sideways force per m of cross-track error (every controller; the
+    flow-compensating ones add their current term on top), and ``cross_track_damping``, per m/s of the
+    cross-track velocity."""
+
+    cruise: dict
+    slow_radius: dict
+    cross_track_sway: float = 0.0
+    cross_track_damping: float = 0.0
+
+    @classmethod
+    def from_config(cls, section: dict) -> "LOSSettings":
+        """From a ``plan.los`` config section."""
+        return cls(dict(section["cruise"]), dict(section["slow_radius"]), float(section["cross_track_sway"]),
+                   float(section["cross_track_damping"]))
 
 
 def _wrap(a):
@@ -85,12 +111,15 @@ def nominal_command(speed, k):
 class LOSController:
     """One LOS method for n episodes; ``act`` maps true poses to (n, 3) thruster commands."""
 
-    def __init__(self, method: str, boats, dt: float):
+    def __init__(self, method: str, boats, dt: float, settings: LOSSettings):
         if method not in LOS_METHODS:
             raise ValueError(f"unknown LOS method {method!r}; expected one of {LOS_METHODS}")
         self.method = method
         self.twin = np.array([b == "twin" for b in boats])
-        self.slow = np.array([SLOW_RADIUS[b] for b in boats])
+        self.slow = np.array([settings.slow_radius[b] for b in boats], dtype=np.float64)
+        self.cruise = np.array([settings.cruise[b] for b in boats], dtype=np.float64)
+        self.k_cross = np.where(self.twin, 0.0, settings.cross_track_sway)  # the twin cannot push sideways
+        self.d_cross = np.where(self.twin, 0.0, settings.cross_track_damping)
         self.k = np.array([FORWARD_GAIN[b] for b in boats])
         self.dt = float(dt)
         n = len(boats)
@@ -148,7 +177,7 @@ class LOSController:
         along = (x - segment_start[:, 0]) * np.cos(alpha) + (y - segment_start[:, 1]) * np.sin(alpha)
         direct = (dist < LOOKAHEAD) | (along > np.linalg.norm(seg, axis=1) - LOOKAHEAD)
         chi = np.where(direct, np.arctan2(d_vec[:, 1], d_vec[:, 0]), chi)
-        speed = np.clip(dist / self.slow, MIN_SPEED, 1.0)
+        speed = np.clip(self.cruise * (dist / self.slow), MIN_SPEED, self.cruise)
         if pid:  # integral action on the surge: push on while the boat is held off the goal
             closing = np.zeros(len(e), dtype=bool) if self.last_dist is None else \
                 (self.last_dist - dist) / self.dt > CLOSING
@@ -162,7 +191,13 @@ class LOSController:
 
         drift = {"estimator_los": self.current, "oracle_los": flow}.get(self.method)
         psi_d = chi
-        sway = np.zeros(len(e))
+        # the triangle's cross-track feedback through sway, on the segment (not while it aims at the goal):
+        # the world-frame push -k e - d de/dt along the segment's left normal, in the body frame
+        normal = np.stack([-np.sin(alpha), np.cos(alpha)], -1)
+        e_rate = (self.v_ground * normal).sum(-1)
+        off = direct | ((self.k_cross == 0) & (self.d_cross == 0))  # +0.0 exactly where there is no feedback
+        push = np.where(off, 0.0, -self.k_cross * e - self.d_cross * e_rate)
+        sway = push * np.cos(psi - alpha)
         if drift is not None:  # the velocity triangle: water-relative velocity = desired ground velocity - current
             course = np.stack([np.cos(chi), np.sin(chi)], -1)
             v_water = nominal_speed(speed, self.k)[:, None] * course - drift
@@ -170,7 +205,7 @@ class LOSController:
             along_heading = (v_water * np.stack([np.cos(psi_d), np.sin(psi_d)], -1)).sum(-1)
             speed = np.clip(nominal_command(along_heading, self.k), 0.0, 1.0)
             # triangle: push against the current's component across the heading
-            sway = -K_SWAY * (-drift[:, 0] * np.sin(psi) + drift[:, 1] * np.cos(psi))
+            sway = sway - K_SWAY * (-drift[:, 0] * np.sin(psi) + drift[:, 1] * np.cos(psi))
         e_psi = _wrap(psi_d - psi)
         if pid:
             small = np.abs(e_psi) < INTEGRATE_BELOW

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flowmo.plan.los import LOSController
+from flowmo.plan.los import LOSController, LOSSettings
 from flowmo.plan.tasks import TaskInstance, Tracker
 from flowmo.sim import STATE_DIM, Dynamics
 
@@ -58,9 +58,9 @@ def run_episodes(policy, boats, params: np.ndarray, flows, instances: list[TaskI
 
 
 def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskInstance], dt: float,
-            substeps: int) -> dict:
-    """Episodes of one LOS method."""
-    ctrl = LOSController(method, boats, dt)
+            substeps: int, settings: LOSSettings) -> dict:
+    """Episodes of one LOS method under the controllers' ``settings`` (``plan.los``)."""
+    ctrl = LOSController(method, boats, dt, settings)
 
     def policy(t, state, tracker, dyn):
         flow = dyn.flow.velocity(state[dyn.order, :2])[dyn.inverse] if method == "oracle_los" else None
