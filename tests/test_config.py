@@ -60,7 +60,8 @@ def test_job_config_holds_exactly_what_the_stage_reads(cfg):
     assert set(job) == {"seed", "render", "windows", "models", "train"}
     assert set(job["models"]) == {"encoder_channels", "head_hidden", "lewm"}, "only this model's architecture"
     los = job_config(cfg, "plan_cell_los", method="pid_los", boat="twin", task="reach", flow="none")
-    assert los == {"plan": {"episodes": cfg["plan"]["episodes"]}, "seed": cfg["seed"], "sim": los["sim"]}
+    assert los == {"plan": {"episodes": cfg["plan"]["episodes"], "los": cfg["plan"]["los"]}, "seed": cfg["seed"],
+                   "sim": los["sim"]}, "a LOS cell reads the LOS settings, not the learned planner's"
     c = copy.deepcopy(cfg)
     c["plan"]["overrides"] = {"rssm": {"candidates": 96}}
     learned = {m: job_config(c, "plan_cell_learned", method=m, boat="twin", task="reach", flow="none")

@@ -11,6 +11,7 @@ from flowmo.plan.runner import run_los
 from flowmo.plan.tasks import GOAL_RADIUS, TASKS, sample_task
 from flowmo.seeding import rng_for
 from flowmo.sim import BOATS, Flow, make_flow, sample_vehicle
+from flowmo.sim.vehicles import MORPHOLOGIES
 
 #: The default profile's LOS settings (plan.los).
 SETTINGS = LOSSettings.from_config(default_config()["plan"]["los"])
@@ -167,9 +168,6 @@ def test_the_cruise_command_bounds_the_surge_and_the_cross_track_sway_pulls_the_
     slow = LOSSettings(cruise={"twin": 0.6, "triangle": 0.7}, slow_radius={"twin": 8.0, "triangle": 1.5})
     twin = LOSController("noflow_los", ["twin"], 0.1, slow).act(pose[:1, :], start[:1], goal[:1])
     assert 0 < (twin[0, 0] + twin[0, 1]) / 2 <= 0.6
-    from flowmo.plan.los import _BINV
-    from flowmo.sim.vehicles import MORPHOLOGIES
-
     B = MORPHOLOGIES["triangle"].B
     for gain, pushes in ((0.0, False), (1.5, True)):
         s = LOSSettings(cruise={"twin": 1.0, "triangle": 0.7}, slow_radius={"twin": 8.0, "triangle": 1.5},
@@ -177,4 +175,3 @@ def test_the_cruise_command_bounds_the_surge_and_the_cross_track_sway_pulls_the_
         cmd = LOSController("noflow_los", ["triangle"], 0.1, s).act(pose[1:, :], start[1:], goal[1:])
         sway = (cmd @ B.T)[0, 1]  # the wrench the commands make
         assert (sway < -1e-6) if pushes else abs(sway) < 1e-9, (gain, sway)
-    assert _BINV.shape == (3, 3)

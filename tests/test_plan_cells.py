@@ -64,7 +64,8 @@ def test_los_cell_rerun_is_byte_identical_and_never_imports_torch(tmp_path):
     rows = outs[0][0].decode().splitlines()
     assert rows[0] == "method,boat,task,flow,episode,success,final_distance,energy,steps" and len(rows) == 3
     job = job_config(cfg, "plan_cell_los", method="estimator_los", boat="triangle", task="zigzag", flow="shear")
-    assert job["plan"] == {"episodes": 2} and set(job) == {"seed", "sim", "plan"}, "a LOS cell reads no planner"
+    assert set(job["plan"]) == {"episodes", "los"} and set(job) == {"seed", "sim", "plan"}, \
+        "a LOS cell reads its episodes and the LOS settings, no planner"
 
 
 def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):

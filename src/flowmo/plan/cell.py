@@ -20,8 +20,8 @@ import numpy as np
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, npz_bytes, read_csv_rows, write_csv
 from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
-from flowmo.plan.planner import CEMPlanner, PlannerSettings
 from flowmo.plan.los import LOSSettings
+from flowmo.plan.planner import CEMPlanner, PlannerSettings
 from flowmo.plan.runner import run_los, run_planned
 from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for

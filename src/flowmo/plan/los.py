@@ -86,7 +86,7 @@ class LOSSettings:
     cross_track_damping: float = 0.0
 
     @classmethod
-    def from_config(cls, section: dict) -> "LOSSettings":
+    def from_config(cls, section: dict) -> LOSSettings:
         """From a ``plan.los`` config section."""
         return cls(dict(section["cruise"]), dict(section["slow_radius"]), float(section["cross_track_sway"]),
                    float(section["cross_track_damping"]))
