@@ -19,9 +19,14 @@ OVERFULL_PT = 10.0
 
 
 @pytest.fixture(scope="module")
-def paper(workdir):
-    """The test profile's run with its paper built (the workflow's own rule)."""
+def tex_live():
+    """Skip where TeX Live is missing after the session's installs, before any run is started for nothing."""
     require_tools("TeX Live")
+
+
+@pytest.fixture(scope="module")
+def paper(tex_live, workdir):
+    """The test profile's run with its paper built (the workflow's own rule)."""
     snakemake(workdir, "paper/flowmo-wm.pdf", "--configfile", str(TEST_PROFILE))
     log = (workdir / "results" / "logs" / "paper" / "latex.log").read_text(errors="replace")
     text = subprocess.run(["pdftotext", "-layout", str(workdir / "paper" / "flowmo-wm.pdf"), "-"],
