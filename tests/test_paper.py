@@ -18,9 +18,10 @@ PAGES = (9, 14)  # measured: 11 pages on the test profile's results
 OVERFULL_PT = 10.0
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def tex_live():
-    """Skip where TeX Live is missing after the session's installs, before any run is started for nothing."""
+    """Skip where TeX Live is missing after the session's installs, before the shared run (a session fixture, so
+    set up first) is started for nothing."""
     require_tools("TeX Live")
 
 
