@@ -55,9 +55,15 @@ def _munge_answers():
     return subprocess.run(["munge", "-n"], capture_output=True).returncode == 0
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
+@pytest.fixture(scope="session")
+def slurm_tools():
+    """Skip where SLURM is missing after the session's installs, before the quick run (a session fixture, so set
+    up first) is started for nothing."""
     require_tools("SLURM")
+
+
+@pytest.fixture(scope="module")
+def cluster(slurm_tools, tmp_path_factory):
     d = tmp_path_factory.mktemp("slurm")
     for sub in ("state", "spool"):
         (d / sub).mkdir()
@@ -129,7 +135,7 @@ def local_profile(d):
     return out
 
 
-def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(cluster, quick_workdir, tmp_path):
+def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(slurm_tools, cluster, quick_workdir, tmp_path):
     env, d = cluster
     wd = tmp_path / "wd"
     wd.mkdir()
