@@ -11,10 +11,10 @@ from flowmo.errors import FlowmoError
 from flowmo.names import MODELS, seed_dir, seed_of
 from flowmo.probes import seed_files
 
-#: The one-seed run's files that the second seed changes: the probes and the claims pool the seeds, and the
-#: numbers, the probe table and the paper print them.
+#: The one-seed run's files that the second seed changes: the probes and the claims pool the seeds, the
+#: numbers, the probe table and the paper print them, and the run's manifest names its profile and every model.
 POOLED = ("results/eval/probes.csv", "results/tables/probes.", "results/claims.", "paper/generated/numbers.tex",
-          "paper/flowmo-wm.pdf")
+          "paper/flowmo-wm.pdf", "results/manifest.json")
 
 
 def test_seed_folders_round_trip():
