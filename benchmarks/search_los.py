@@ -1,7 +1,7 @@
 """A grid search of the LOS controllers' unstated details against the paper's LOS block (by hand).
 
-For one boat, every point of a grid over ``plan.los``'s settings for that boat (its cruise command and
-slow-down radius; the triangle's cross-track sway gain and damping) runs the three honest LOS controllers
+For one boat, every point of a grid over ``plan.los``'s settings for that boat (its cruise command,
+slow-down radius and turn limit; the triangle's cross-track sway gain and damping) runs the three honest LOS controllers
 (PID/LOS, No-Flow LOS, Current-Estimator LOS; Oracle-Flow LOS is left out, as PROTOCOL 15 says) on the grid's
 own paired episodes of every (task, flow family) cell, and scores the point by the rule written in
 ``paper/PROTOCOL.md`` section 15 before the search:
@@ -39,7 +39,7 @@ from flowmo.plan.runner import run_los
 from flowmo.stats import wilson
 
 HONEST = ("pid_los", "noflow_los", "estimator_los")
-PER_BOAT = ("cruise", "slow_radius")  # settings with a value per boat
+PER_BOAT = ("cruise", "slow_radius", "turn_limit")  # settings with a value per boat
 TRIANGLE_ONLY = ("cross_track_sway", "cross_track_damping")
 COLUMNS = ("boat", "episodes", *PER_BOAT, *TRIANGLE_ONLY, "method", "success_pct", "lo_pct", "hi_pct",
            "final_distance", "energy", "steps", "paper_success_pct", "paper_final_distance", "paper_energy",
@@ -133,7 +133,7 @@ def main():
             print(f"    {LABELS[m]:24s} success {v[0]:5.1f} [{v[1]:5.1f}, {v[2]:5.1f}] ({p[0]:5.1f})  dist "
                   f"{v[3]:.3f} ({p[1]:.3f})  energy {v[4]:6.1f} ({p[2]:6.1f})  steps {v[5]:6.1f} ({p[3]:6.1f})")
             rows.append([args.boat, args.episodes, full.cruise[args.boat], full.slow_radius[args.boat],
-                         full.cross_track_sway, full.cross_track_damping, m, *(f"{x:.3f}" for x in v), *p,
+                         full.turn_limit[args.boat], full.cross_track_sway, full.cross_track_damping, m, *(f"{x:.3f}" for x in v), *p,
                          f"{obj:.5f}", int(not infeasible)])
     out = REPO_ROOT / args.out if not os.path.isabs(args.out) else args.out
     write_csv(out, COLUMNS, rows)

@@ -161,10 +161,11 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
   device: auto                   # learned cells: auto (cuda if available), cpu or cuda
   los:                           # the LOS controllers' details the paper does not state, the same for every
                                  # LOS controller of a boat (flowmo.plan.los.LOSSettings; PROTOCOL 15)
-    cruise: {twin: 1.0, triangle: 1.0}       # surge command held far from the goal
+    cruise: {twin: 0.8, triangle: 0.8}       # surge command held far from the goal
     slow_radius: {twin: 8.0, triangle: 1.5}  # [m] within it the surge command falls with the goal distance
-    cross_track_sway: 0.0        # triangle: sideways force per m of cross-track error, every controller
-    cross_track_damping: 0.0     # triangle: ... per m/s of cross-track velocity
+    cross_track_sway: 2.0        # triangle: sideways force per m of cross-track error, every controller
+    cross_track_damping: 2.0     # triangle: ... per m/s of cross-track velocity
+    turn_limit: {twin: 1.0, triangle: 1.0}   # the largest yaw command of the heading law
   planner:                       # the one sampling planner of the four learned methods
     candidates: 32               # paper: 512 (PROTOCOL 16: the ceiling and cost of each budget tried)
     horizon: 45                  # the paper's: the twin must turn before it can move where it is going

@@ -366,7 +366,7 @@ properties:
           (flowmo.plan.los.LOSSettings, PROTOCOL 15)"
         type: object
         additionalProperties: false
-        required: [cruise, slow_radius, cross_track_sway, cross_track_damping]
+        required: [cruise, slow_radius, cross_track_sway, cross_track_damping, turn_limit]
         properties:
           cruise:
             description: "per boat, the surge command held far from the goal (at least the smallest surge command
@@ -387,6 +387,15 @@ properties:
               triangle: {type: number, exclusiveMinimum: 0}
           cross_track_sway: {type: number, minimum: 0, description: "triangle: sway force per m of cross-track error"}
           cross_track_damping: {type: number, minimum: 0, description: "triangle: sway force per m/s of cross-track velocity"}
+          turn_limit:
+            description: "per boat, the largest yaw command of the heading law (twin: differential thrust;
+              triangle: the yaw wrench per unit command)"
+            type: object
+            additionalProperties: false
+            required: [twin, triangle]
+            properties:
+              twin: {type: number, exclusiveMinimum: 0, maximum: 1}
+              triangle: {type: number, exclusiveMinimum: 0, maximum: 1}
       planner:
         description: the shared sampling planner (cross-entropy method) of the four learned methods
         type: object

@@ -13,7 +13,7 @@ sideways nor turn on the spot, slows over a longer one), so near a goal a
 current the command cannot overcome holds the boat off it (a P law's
 steady-state error).  The triangle, fully actuated, can also correct its
 cross-track error through sway, with or without a flow estimate.  A PD (PID)
-heading law gives the yaw command.  The twin boat turns by differential
+heading law gives the yaw command, bounded by the boat's turn limit.  The twin boat turns by differential
 thrust and can only correct drift by heading off its course; the triangle
 allocates [surge, sway, yaw] through B^-1 and can push sideways.
 
@@ -78,18 +78,20 @@ class LOSSettings:
     it, the command falls in proportion to the distance to the goal [m]) per boat; for the triangle,
     ``cross_track_sway``, the sideways force per m of cross-track error (every controller; the
     flow-compensating ones add their current term on top), and ``cross_track_damping``, per m/s of the
-    cross-track velocity."""
+    cross-track velocity; ``turn_limit`` per boat, the largest yaw command of the heading law (the twin's
+    differential thrust, the triangle's yaw wrench), 1 for both where not given."""
 
     cruise: dict
     slow_radius: dict
     cross_track_sway: float = 0.0
     cross_track_damping: float = 0.0
+    turn_limit: dict | None = None
 
     @classmethod
     def from_config(cls, section: dict) -> LOSSettings:
         """From a ``plan.los`` config section."""
         return cls(dict(section["cruise"]), dict(section["slow_radius"]), float(section["cross_track_sway"]),
-                   float(section["cross_track_damping"]))
+                   float(section["cross_track_damping"]), dict(section["turn_limit"]))
 
 
 def _wrap(a):
@@ -118,6 +120,8 @@ class LOSController:
         self.twin = np.array([b == "twin" for b in boats])
         self.slow = np.array([settings.slow_radius[b] for b in boats], dtype=np.float64)
         self.cruise = np.array([settings.cruise[b] for b in boats], dtype=np.float64)
+        limit = settings.turn_limit or {}
+        self.turn_limit = np.array([limit.get(b, 1.0) for b in boats], dtype=np.float64)
         self.k_cross = np.where(self.twin, 0.0, settings.cross_track_sway)  # the twin cannot push sideways
         self.d_cross = np.where(self.twin, 0.0, settings.cross_track_damping)
         self.k = np.array([FORWARD_GAIN[b] for b in boats])
@@ -210,7 +214,8 @@ class LOSController:
         if pid:
             small = np.abs(e_psi) < INTEGRATE_BELOW
             self.psi_int = np.clip(self.psi_int + np.where(small, e_psi, 0.0) * self.dt, -2.0, 2.0)
-        turn = np.clip(KP * e_psi - KD * self.r_est + (KI * self.psi_int if pid else 0.0), -1, 1)
+        turn = np.clip(KP * e_psi - KD * self.r_est + (KI * self.psi_int if pid else 0.0), -self.turn_limit,
+                       self.turn_limit)
         fwd = speed * np.maximum(np.cos(e_psi), 0.0)
         self.fwd = fwd
 
