@@ -166,6 +166,8 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
     cross_track_sway: 2.0        # triangle: sideways force per m of cross-track error, every controller
     cross_track_damping: 2.0     # triangle: ... per m/s of cross-track velocity
     turn_limit: {twin: 1.0, triangle: 1.0}   # the largest yaw command of the heading law
+  ceiling:                       # the planner's ceiling: plan.planner over the true simulator, a diagnostic
+    episodes: null               # of the grid on its own paired episodes; per cell, the first N (null: all)
   planner:                       # the one sampling planner of the four learned methods
     candidates: 32               # paper: 512 (PROTOCOL 16: the ceiling and cost of each budget tried)
     horizon: 45                  # the paper's: the twin must turn before it can move where it is going

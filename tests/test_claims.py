@@ -70,8 +70,14 @@ def rising(boat, task, flow, i, n) -> float:
     return 0.05 + 0.6 * (i + 0.5) / n
 
 
+def ceiling_fails_strongest(boat, task, flow, i, n) -> bool:
+    """Planted planner's ceiling: the twin fails the last tenth of each cell (its strongest flows, as ``rising``
+    plants them), the triangle never."""
+    return not (boat == "twin" and i >= 0.9 * n)
+
+
 def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, plan=None, twin_spread=0.1,
-            flip_episodes=None, strength=rising):
+            flip_episodes=None, strength=rising, ceiling=ceiling_fails_strongest):
     """A results tree with the planted values; returns the inputs of ``write_claims`` (and the files the
     paper's numbers read)."""
     from flowmo.evaluate import write_errors
@@ -129,8 +135,12 @@ def planted(root, cfg=PAPER_CFG, prediction=None, context=None, probes=None, pla
               [[b, t, f, i, f"{strength(b, t, f, i, n):.6f}"] for b in ("twin", "triangle")
                for t in cfg["plan"]["tasks"] for f in cfg["plan"]["flows"] for i in range(n)])
     summarize(cells, summary=root / "plan/summary.csv", episodes=root / "plan/episodes.csv")
+    write_csv(root / "plan/ceiling_episodes.csv", CSV_COLUMNS,
+              [["ceiling", b, t, f, i, int(ceiling(b, t, f, i, n)), 0.5, 200.0, 250] for b in ("twin", "triangle")
+               for t in cfg["plan"]["tasks"] for f in cfg["plan"]["flows"] for i in range(n)])
     return {**files, "ablation_errors": ev / "errors" / "ablation.npz", "probes": ev / "probes.csv",
             "plan_episodes": root / "plan/episodes.csv", "flow_strength": root / "plan/flow_strength.csv",
+            "ceiling_episodes": root / "plan/ceiling_episodes.csv",
             "params": root / "tables/params.csv",
             "train_data": root / "data/train", "test_data": root / "data/test"}
 
@@ -244,6 +254,40 @@ def test_every_directional_claim_turns_to_contradicted_on_planted_reversals(tmp_
     assert directional, "the catalogue's directional claims"
     assert all(paper_run[0][c]["verdict"] == "reproduced" for c in directional)
     assert {c: got[c]["verdict"] for c in directional} == dict.fromkeys(directional, "contradicted")
+
+
+def test_the_planner_ceilings_claim_needs_its_failures_to_rise_with_strength_and_reach_the_strongest_bin(
+        tmp_path, paper_run):
+    claim = "ceiling_strength_raises_failure_twin"
+    assert paper_run[0][claim]["verdict"] == "reproduced", paper_run[0][claim]
+    note = paper_run[0][claim]["note"]
+    assert re.search(r"twin: slope [0-9.]+ .*strongest bin \(0\.5\+\): [0-9.]+ .* % failed \(200 of 520\)", note), note
+    # never failing: no slope, nothing in the strongest bin
+    got, _ = judge(tmp_path / "never", SMALL_GRID_CFG, ceiling=lambda b, t, f, i, n: True)
+    assert got[claim]["verdict"] == "inconclusive", got[claim]
+    # failing only in the weakest flows: failure falls with strength
+    got, _ = judge(tmp_path / "weakest", SMALL_GRID_CFG, ceiling=lambda b, t, f, i, n: not (b == "twin" and i == 0))
+    assert got[claim]["verdict"] == "contradicted", got[claim]
+    # rising failure that never reaches the strongest bin's episodes: its control fails
+    got, _ = judge(tmp_path / "middle", SMALL_GRID_CFG,
+                   ceiling=lambda b, t, f, i, n: not (b == "twin" and i == 2), strength=lambda b, t, f, i, n:
+                   (0.05, 0.06, 0.45, 0.55)[i])
+    assert got[claim]["verdict"] == "inconclusive", got[claim]
+    # without the ceiling's episodes the claim cannot be judged; with episodes that are not the grid's, refused
+    inputs = planted(tmp_path / "none", SMALL_GRID_CFG)
+    rows = {r["id"]: r for r in _claim_rows(write_claims, tmp_path / "none", SMALL_GRID_CFG,
+                                              {**inputs, "ceiling_episodes": None})}
+    assert rows[claim]["verdict"] == "inconclusive" and "no episodes" in rows[claim]["note"]
+    from flowmo.plan.cell import CSV_COLUMNS
+
+    write_csv(inputs["ceiling_episodes"], CSV_COLUMNS, [["ceiling", "twin", "reach", "none", 99, 1, 0.5, 200, 250]])
+    with pytest.raises(FigureError, match="twin episodes of the planner's ceiling that are not the grid's"):
+        write_claims(tmp_path / "x.csv", tmp_path / "x.md", SMALL_GRID_CFG, **inputs)
+
+
+def _claim_rows(fn, root, cfg, inputs):
+    fn(root / "claims.csv", root / "claims.md", cfg, **inputs)
+    return list(csv.DictReader(open(root / "claims.csv")))
 
 
 def test_value_claims_reproduced_contradicted_inconclusive_and_not_comparable(tmp_path, paper_run):

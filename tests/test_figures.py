@@ -166,6 +166,38 @@ def test_small_tables(results, tmp_path):
     assert "664,220" in (tmp_path / "pa.md").read_text()
 
 
+def test_the_ceiling_table_puts_the_planner_over_the_true_simulator_beside_each_learned_planner(results, tmp_path):
+    """Per boat, all tasks then each task: the ceiling's success and each learned planner's, with Wilson intervals
+    and counts from the two summaries; a learned planner without the ceiling's task is refused."""
+    from flowmo.figures import ceiling_table
+    from flowmo.figures.common import FigureError
+    from flowmo.plan.cell import summarize
+    from flowmo.stats import wilson
+
+    cells = [_write(tmp_path / f"ceiling/{b}/{t}.csv", ["method", "boat", "task", "flow", "episode", "success",
+                                                         "final_distance", "energy", "steps"],
+                    [["ceiling", b, t, f, i, int(i < (4 if b == "twin" else 5)), 0.5, 100.0, 50] for f in FLOWS
+                     for i in range(5)]) for b in ("twin", "triangle") for t in TASKS]
+    summarize(*cells, summary=tmp_path / "ceiling_summary.csv")
+    ceiling_table.build(tmp_path / "ceiling_summary.csv", results["plan_summary"], tmp_path / "c.tex",
+                        tmp_path / "c.csv", tmp_path / "c.md")
+    rows = list(csv.reader(open(tmp_path / "c.csv")))
+    assert rows[0][2:] == ["Planner + true simulator", "FlowMo-WM", "LeWorldModel", "PlaNet/RSSM", "TD-MPC2"]
+    assert [r[1] for r in rows[1:]] == ["All tasks", "Reach", "Square"] * 2
+    lo, hi = wilson(24, 30)
+    assert rows[1][2] == f"80.0 [{100 * lo:.1f}, {100 * hi:.1f}] (24/30)" and rows[4][2].startswith("100.0 [")
+    summary = {(r["method"], r["boat"], r["task"]): r for r in csv.DictReader(open(results["plan_summary"]))
+               if r["flow"] == "all"}
+    got = summary[("lewm", "triangle", "square")]
+    assert rows[6][3 + 1].endswith(f"({got['successes']}/{got['episodes']})")
+    short = tmp_path / "short.csv"
+    _write(short, list(summary[("lewm", "twin", "all")]), [list(r.values()) for k, r in summary.items()
+                                                            if k != ("lewm", "triangle", "square")])
+    with pytest.raises(FigureError, match="no triangle square rows of \\['lewm'\\]"):
+        ceiling_table.build(tmp_path / "ceiling_summary.csv", short, tmp_path / "d.tex", tmp_path / "d.csv",
+                            tmp_path / "d.md")
+
+
 def test_figure_command_refuses_bad_inputs(tmp_path):
     from flowmo.cli import main
 

@@ -88,6 +88,35 @@ def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):
                for i in range(2))
 
 
+def test_a_ceiling_cell_is_the_shared_planner_over_the_true_simulator_on_the_cells_first_episodes(tmp_path):
+    """A cell of the planner's ceiling runs the first ``plan.ceiling.episodes`` of the cell's own episodes (all of
+    them where that is null), exactly as the planner over the true simulator would, and reruns byte for byte."""
+    from flowmo.plan.cell import cell_episodes, planner_settings, run_cell, write_cell
+    from flowmo.plan.oracle import run_oracle_planned
+    from flowmo.seeding import rng_for
+
+    cfg = _plan_cfg()
+    assert cfg["plan"]["ceiling"]["episodes"] is None
+    whole = run_cell(cfg, "ceiling", "twin", "reach", "uniform", log=lambda m: None)
+    assert len(whole["success"]) == 3
+    cfg["plan"]["ceiling"]["episodes"] = 2
+    capped = run_cell(cfg, "ceiling", "twin", "reach", "uniform", log=lambda m: None)
+    insts, params, flows = cell_episodes(cfg, "twin", "reach", "uniform", 2)
+    settings, every = planner_settings(cfg["plan"]["planner"])
+    direct = run_oracle_planned("twin", insts, params, flows, settings, every,
+                                rng_for(cfg["seed"], "planner", "ceiling", "twin", "reach", "uniform"),
+                                cfg["sim"]["dt"], cfg["sim"]["substeps"])
+    for key in ("success", "final_distance", "energy", "steps", "actions"):
+        assert np.array_equal(capped[key], direct[key]), key
+    los = run_cell(cfg, "pid_los", "twin", "reach", "uniform", log=lambda m: None)
+    assert np.array_equal(capped["poses"][:, 0], los["poses"][:2, 0]), "the grid's own starts"
+    for k in range(2):
+        write_cell(cfg, "ceiling", "twin", "reach", "uniform", tmp_path / f"{k}.csv", tmp_path / f"{k}.npz",
+                   log=lambda m: None)
+    assert (tmp_path / "0.csv").read_bytes() == (tmp_path / "1.csv").read_bytes()
+    assert (tmp_path / "0.npz").read_bytes() == (tmp_path / "1.npz").read_bytes()
+
+
 def test_cells_refuse_bad_requests(tmp_path):
     from flowmo.plan.cell import PlanError, load_trajectories, run_cell
 
@@ -100,6 +129,8 @@ def test_cells_refuse_bad_requests(tmp_path):
         run_cell(cfg, "flowmo", "twin", "reach", "none")
     with pytest.raises(PlanError, match="takes no model file"):
         run_cell(cfg, "pid_los", "twin", "reach", "none", model_file="x.pt")
+    with pytest.raises(PlanError, match="over the true simulator and takes no model file"):
+        run_cell(cfg, "ceiling", "twin", "reach", "none", model_file="x.pt")
     (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 not really")
     with pytest.raises(PlanError, match="not a readable trajectories file"):
         load_trajectories(tmp_path / "bad.npz")
@@ -251,9 +282,12 @@ def test_failure_by_strength_bins_every_methods_episodes_by_their_own_flows_stre
                 for m in ("flowmo", "pid_los"):
                     ok = int(s < 0.3) if m == "flowmo" else 1  # planted: FlowMo-WM fails exactly from 0.3 on
                     rows.append([m, b, task, flow, i, ok, 0.5, 100.0, 50])
-    episodes = tmp_path / "episodes.csv"
+    episodes, ceiling = tmp_path / "episodes.csv", tmp_path / "ceiling.csv"
     write_csv(episodes, CSV_COLUMNS, rows)
-    write_failure_by_strength(cfg, episodes, tmp_path / "strength.csv", tmp_path / "table.csv")
+    # the planner's ceiling on the first half of each cell's episodes, failing exactly from 0.4 on
+    ceiling_rows = [["ceiling", *k, int(s < 0.4), 0.5, 100.0, 50] for k, s in truth.items() if k[3] < 3]
+    write_csv(ceiling, CSV_COLUMNS, ceiling_rows)
+    write_failure_by_strength(cfg, episodes, tmp_path / "strength.csv", tmp_path / "table.csv", ceiling)
     got = {(r["boat"], r["task"], r["flow"], int(r["episode"])): float(r["strength"])
            for r in csv.DictReader(open(tmp_path / "strength.csv"))}
     assert got.keys() == truth.keys() and all(abs(got[k] - truth[k]) < 1e-6 for k in truth)
@@ -269,6 +303,15 @@ def test_failure_by_strength_bins_every_methods_episodes_by_their_own_flows_stre
                 assert (float(r["lo_pct"]), float(r["hi_pct"])) == (round(100 * lo, 2), round(100 * hi, 2))
                 expect = 0.0 if m == "pid_los" else (100.0 if float(r["bin"][:3]) >= 0.3 else 0.0)
                 assert float(r["failure_pct"]) == expect, r
+    for b in ("twin", "triangle"):
+        mine = [r for r in table if (r["method"], r["boat"]) == ("ceiling", b)]
+        assert sum(int(r["episodes"]) for r in mine) == 9, "the ceiling's own episodes, the first 3 of each cell"
+        assert all(float(r["failure_pct"]) == (100.0 if float(r["bin"][:3]) >= 0.4 else 0.0) for r in mine)
+        of_boat = [r["method"] for r in table if r["boat"] == b]
+        assert of_boat[-len(mine):] == ["ceiling"] * len(mine), "the ceiling's rows after the methods'"
+    write_failure_by_strength(cfg, episodes, tmp_path / "strength2.csv", tmp_path / "table2.csv")
+    without = list(csv.DictReader(open(tmp_path / "table2.csv")))
+    assert without == [r for r in table if r["method"] != "ceiling"], "the methods' rows as without the ceiling"
     build(tmp_path / "table.csv", tmp_path / "a.pdf", tmp_path / "a.png")
     build(tmp_path / "table.csv", tmp_path / "b.pdf", tmp_path / "b.png")
     assert (tmp_path / "a.pdf").read_bytes() == (tmp_path / "b.pdf").read_bytes()
@@ -276,3 +319,10 @@ def test_failure_by_strength_bins_every_methods_episodes_by_their_own_flows_stre
     write_csv(episodes, CSV_COLUMNS, rows[:-1])
     with pytest.raises(PlanError, match="did not meet every episode"):
         write_failure_by_strength(cfg, episodes, tmp_path / "s2.csv", tmp_path / "t2.csv")
+    write_csv(episodes, CSV_COLUMNS, rows)
+    write_csv(ceiling, CSV_COLUMNS, ceiling_rows + [["ceiling", "twin", "reach", "none", 6, 1, 0.5, 100.0, 50]])
+    with pytest.raises(PlanError, match="ceiling on the twin has episodes that are not the grid's"):
+        write_failure_by_strength(cfg, episodes, tmp_path / "s3.csv", tmp_path / "t3.csv", ceiling)
+    write_csv(ceiling, CSV_COLUMNS, [["pid_los", *r[1:]] for r in ceiling_rows])
+    with pytest.raises(PlanError, match="not a diagnostic"):
+        write_failure_by_strength(cfg, episodes, tmp_path / "s4.csv", tmp_path / "t4.csv", ceiling)

@@ -11,7 +11,8 @@ import pytest
 from conftest import QUICK_PROFILE, REPO_MARK, checkout_copy, snakemake
 
 from flowmo.claims.catalogue import claims
-from flowmo.names import COLORS, LABELS, MACROS, METHODS, MODEL_REGISTRY, MODELS, PAPER_METHODS, PAPER_MODELS
+from flowmo.names import (COLORS, DIAGNOSTICS, LABELS, MACROS, METHODS, MODEL_REGISTRY, MODELS, PAPER_METHODS,
+                          PAPER_MODELS)
 
 #: A small world model of its own: the current frame's embedding, a linear latent and a residual MLP step.
 TOY_MODULE = '''"""A toy world model: the current frame's latent rolled forward by a residual MLP."""
@@ -50,9 +51,12 @@ def test_every_method_has_its_label_colour_and_macro_from_one_registry():
     assert MODELS == tuple(MODEL_REGISTRY) and METHODS[:len(MODELS)] == MODELS
     assert PAPER_MODELS == ("flowmo", "lewm", "rssm", "tdmpc2"), "the paper's comparison set, FlowMo-WM first"
     assert set(PAPER_METHODS) <= set(METHODS)
-    for m in METHODS:
+    every = METHODS + DIAGNOSTICS
+    assert not set(DIAGNOSTICS) & set(METHODS), "a diagnostic is not one of the grid's methods"
+    for m in every:
         assert LABELS[m] and COLORS[m].startswith("#") and MACROS[m].isalpha(), m
-    assert len(set(COLORS.values())) == len(METHODS) and len(set(MACROS.values())) == len(METHODS)
+    assert len(set(COLORS.values())) == len(every) and len(set(MACROS.values())) == len(every)
+    assert set(LABELS) == set(every), "one label per method and diagnostic"
 
 
 def _register_toy(repo):

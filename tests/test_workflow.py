@@ -74,7 +74,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
         | reports
     planning = {"summarize_plan", "los_calibration", "fig_los_calibration", "tab_planning", "fig_failure_by_flow",
-                "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength"} | reports
+                "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength", "tab_ceiling"} | reports
     got = planned(workdir, render)
     assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
         | planning, "images change: models retrain, learned cells replan, LOS cells stay"
@@ -95,9 +95,10 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     planner = tmp_path / "planner.yaml"
     planner.write_text(base.replace("candidates: 8", "candidates: 12"))
     got = planned(workdir, planner)
-    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts"} | planning, \
-        "a planner setting reruns the learned cells and what reads them only"
-    assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_ceiling", "summarize_ceiling",
+                        "fig_qualitative_rollouts"} | planning, \
+        "a planner setting reruns the learned cells, the planner's ceiling and what reads them only"
+    assert got["plan_cell_learned"] == len(MODELS) * cells_per_method and got["plan_cell_ceiling"] == cells_per_method
     one = tmp_path / "one_method.yaml"
     one.write_text(base.replace("plan:", "plan:\n  overrides:\n    rssm: {candidates: 12}", 1))
     got = planned(workdir, one)
@@ -106,9 +107,10 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     episodes = tmp_path / "episodes.yaml"
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)
-    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "fig_qualitative_rollouts"} | planning
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "plan_cell_ceiling", "summarize_ceiling",
+                        "fig_qualitative_rollouts"} | planning
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
-    assert got["plan_cell_los"] == len(LOS_METHODS) * cells_per_method
+    assert got["plan_cell_los"] == len(LOS_METHODS) * cells_per_method and got["plan_cell_ceiling"] == cells_per_method
     wider = tmp_path / "wider.yaml"
     wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
     got = planned(workdir, wider)
@@ -132,13 +134,13 @@ def test_evaluation_outputs(workdir):
 
 
 def test_planning_grid_outputs(workdir):
-    from flowmo.names import METHODS
+    from flowmo.names import DIAGNOSTICS, METHODS
     from flowmo.plan.cell import load_trajectories
 
     cfg = profile("test")
     plan = workdir / "results" / "plan"
     starts = {}
-    for m in METHODS:
+    for m in METHODS + DIAGNOSTICS:  # the planner's ceiling on the same episodes (plan.ceiling.episodes: all)
         for boat in ("twin", "triangle"):
             for task in cfg["plan"]["tasks"]:
                 for flow in cfg["plan"]["flows"]:
@@ -154,6 +156,9 @@ def test_planning_grid_outputs(workdir):
     summary = plan.joinpath("summary.csv").read_text().splitlines()
     assert summary[0] == "method,boat,task,flow,episodes,successes,success_pct,failure_pct,final_distance,energy,steps"
     assert sum(r.split(",")[0] == "flowmo" and r.split(",")[2:4] == ["all", "all"] for r in summary) == 2
+    ceiling = plan.joinpath("ceiling_summary.csv").read_text().splitlines()
+    assert ceiling[0] == summary[0] and {r.split(",")[0] for r in ceiling[1:]} == {"ceiling"}
+    assert {r.split(",")[0] for r in summary[1:]} == set(METHODS), "the paper's grid summary without the ceiling"
 
 
 def test_tables_figures_numbers_and_claims(workdir):

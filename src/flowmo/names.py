@@ -77,10 +77,16 @@ LOS_METHODS = tuple(LOS_REGISTRY)
 METHODS = MODELS + LOS_METHODS
 #: The paper's planning methods (Table 1).
 PAPER_METHODS = PAPER_MODELS + LOS_METHODS
+#: The grid's diagnostic methods, not the paper's: cells of their own on the same paired episodes, never in Table
+#: 1 or the paper's heatmap. ``ceiling``: the shared planner over the true simulator (``flowmo.plan.oracle``),
+#: perfect prediction, so the best any world model can reach with that planner (the planner's ceiling).
+DIAGNOSTIC_REGISTRY = {"ceiling": Method("Planner + true simulator", "#000000", "Ceiling")}
+DIAGNOSTICS = tuple(DIAGNOSTIC_REGISTRY)
 
-LABELS = {m: e.label for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
-COLORS = {m: e.colour for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
-MACROS = {m: e.macro for m, e in {**MODEL_REGISTRY, **LOS_REGISTRY}.items()}
+_ALL_METHODS = {**MODEL_REGISTRY, **LOS_REGISTRY, **DIAGNOSTIC_REGISTRY}
+LABELS = {m: e.label for m, e in _ALL_METHODS.items()}
+COLORS = {m: e.colour for m, e in _ALL_METHODS.items()}
+MACROS = {m: e.macro for m, e in _ALL_METHODS.items()}
 BOAT_LABELS = {"twin": "Twin-thruster boat", "triangle": "Triangular boat"}
 TASK_LABELS = {"reach": "Reach", "station_keeping": "Station keeping", "square": "Square", "zigzag": "Zigzag"}
 FLOW_LABELS = {

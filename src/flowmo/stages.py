@@ -22,11 +22,11 @@ from flowmo.errors import FlowmoError
 from flowmo.figures import FIGURES
 from flowmo.figures import entries as figure_entries
 from flowmo.figures import module as figure_module
-from flowmo.names import BOATS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
+from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
 
 #: The choices of each identity a stage can take (its wildcards). ``train_seed`` is one of ``train.seeds``: any
 #: non-negative integer, 0 where not given.
-IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS, "boat": BOATS, "task": TASKS,
+IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS + DIAGNOSTICS, "boat": BOATS, "task": TASKS,
               "flow": FLOW_FAMILIES, "train_seed": None}
 #: Config paths that say which jobs a run has, not what any job computes: no job's config holds them, so adding a
 #: training seed reruns nothing of the others.
@@ -75,10 +75,15 @@ STAGES = {
     "plan_cell_learned": Stage("flowmo.plan.cell:write_cell", "one learned cell of the planning grid",
                                ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.planner"),
                                ("method", "boat", "task", "flow"), torch=True, device=True),
+    "plan_cell_ceiling": Stage("flowmo.plan.cell:write_cell", "one cell of the planner's ceiling: the shared "
+                               "planner over the true simulator (a diagnostic, not one of the paper's methods)",
+                               ("seed", "sim", "plan.episodes", "plan.ceiling", "plan.planner"),
+                               ("method", "boat", "task", "flow")),
     "summarize_plan": Stage("flowmo.plan.cell:summarize", "the planning cells' CSVs into the grid's summary"),
     "los_calibration": Stage("flowmo.plan.calibration:write_los_calibration",
                              "the grid's LOS cells against the paper's LOS block, by task, family and flow strength",
                              ("seed", "sim", "plan.episodes")),
+    "summarize_ceiling": Stage("flowmo.plan.cell:summarize", "the planner's ceiling's cells into its summary"),
     "failure_by_strength": Stage("flowmo.plan.calibration:write_failure_by_strength",
                                  "every method's failure against flow strength relative to the boat's authority",
                                  ("seed", "sim", "plan.episodes")),

@@ -44,6 +44,7 @@ CLAIM_INPUTS = {
     **seed_claim_inputs("results"),
     "probes": "results/eval/probes.csv",
     "flow_strength": "results/plan/flow_strength.csv",
+    "ceiling_episodes": "results/plan/ceiling_episodes.csv",
     "params": "results/tables/params.csv",
     "train_data": "results/data/train",
     "test_data": "results/data/test",

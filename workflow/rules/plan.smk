@@ -49,6 +49,45 @@ rule plan_cell_los:
         "> {log} 2>&1"
 
 
+# The planner's ceiling: the shared planner over the true simulator, a diagnostic beside the grid (not one of
+# the paper's eight methods), on the first plan.ceiling.episodes of each cell's paired episodes.
+rule plan_cell_ceiling:
+    output:
+        csv=f"results/plan/{PLAN_CELL}.csv",
+        trajectories=f"results/plan/{PLAN_CELL}.trajectories.npz",
+    log:
+        f"results/logs/plan/{PLAN_CELL}.log",
+    benchmark:
+        f"results/benchmarks/plan/{PLAN_CELL}.tsv"
+    wildcard_constraints:
+        method="|".join(DIAGNOSTICS),
+    conda:
+        CONDA_ENV
+    threads: 1
+    params:
+        cfg=job("plan_cell_ceiling"),
+    shell:
+        "flowmo plan-cell-ceiling --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
+        "--flow {wildcards.flow} --out csv={output.csv} --out trajectories={output.trajectories} "
+        "> {log} 2>&1"
+
+
+rule summarize_ceiling:
+    input:
+        plan_cells(f"results/plan/{PLAN_CELL}.csv", DIAGNOSTICS),
+    output:
+        summary="results/plan/ceiling_summary.csv",
+        episodes="results/plan/ceiling_episodes.csv",
+    log:
+        "results/logs/plan/ceiling_summary.log",
+    benchmark:
+        "results/benchmarks/plan/ceiling_summary.tsv"
+    conda:
+        CONDA_ENV
+    shell:
+        "flowmo summarize-ceiling {input} --out summary={output.summary} --out episodes={output.episodes} > {log} 2>&1"
+
+
 rule summarize_plan:
     input:
         seed_cells,
@@ -87,7 +126,8 @@ rule los_calibration:
 
 rule failure_by_strength:
     input:
-        "results/plan/episodes.csv",
+        episodes="results/plan/episodes.csv",
+        ceiling="results/plan/ceiling_episodes.csv",
     output:
         strengths="results/plan/flow_strength.csv",
         table="results/plan/failure_by_strength.csv",
@@ -100,5 +140,6 @@ rule failure_by_strength:
     params:
         cfg=job("failure_by_strength"),
     shell:
-        "flowmo failure-by-strength --in episodes={input} --out strengths={output.strengths} "
+        "flowmo failure-by-strength --in episodes={input.episodes} --in ceiling={input.ceiling} "
+        "--out strengths={output.strengths} "
         "--out table={output.table} > {log} 2>&1"

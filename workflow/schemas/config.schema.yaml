@@ -344,7 +344,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, device, los, planner, overrides]
+    required: [episodes, tasks, flows, device, los, planner, overrides, ceiling]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -361,6 +361,17 @@ properties:
         minItems: 1
         uniqueItems: true
       device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available)"}
+      ceiling:
+        description: "the planner's ceiling, a diagnostic of the grid (not one of the paper's methods): the shared
+          planner (plan.planner) over the true simulator on the grid's own paired episodes (PROTOCOL 16)"
+        type: object
+        additionalProperties: false
+        required: [episodes]
+        properties:
+          episodes:
+            description: "episodes per cell: the first this many of each cell's (null: all of plan.episodes)"
+            type: [integer, "null"]
+            minimum: 1
       los:
         description: "the LOS controllers' unstated details, the same for every LOS controller of a boat
           (flowmo.plan.los.LOSSettings, PROTOCOL 15)"

@@ -204,9 +204,33 @@ def _strength_claims() -> list[Claim]:
         return "; ".join(f"{LABELS[m]}: twin {ev.strength_slope(m, ('twin',)).est().text('{:.1f}')}, triangle "
                          f"{ev.strength_slope(m, ('triangle',)).est().text('{:.1f}')}" for m in PAPER_METHODS)
 
+    def strongest(ev):
+        parts = []
+        for b in BOATS:
+            top = ev.ceiling_strongest(b)
+            if top is not None:
+                label, k, n, est = top
+                parts.append(f"{b}: slope {ev.ceiling_slope(b).est().text('{:.1f}')} points per 0.1; strongest bin "
+                             f"({label}): {est.text('{:.1f}')} % failed ({k} of {n})")
+        return "the planner's ceiling, " + "; ".join(parts) if parts else "no episodes of the planner's ceiling"
+
+    def failing_at_strongest(ev):
+        top = ev.ceiling_strongest("twin")
+        return (top is not None and top[3].lo > 0), strongest(ev)
+
     return [
+        Claim("ceiling_strength_raises_failure_twin", "Discussion",
+              "with accurate prediction, planning fails more often as the flow grows stronger on the twin, and fails "
+              "in its strongest bin (this artifact's reading of the Discussion's \"planning can fail even with "
+              "accurate prediction\": the shared planner over the true simulator, perfect prediction)",
+              "results/plan/flow_strength.csv, results/plan/ceiling_episodes.csv",
+              "bootstrap over the ceiling's episodes (stratified by cell): its twin failure's least-squares slope "
+              "against strength, in points per 0.1; and its failure in the strongest bin it reaches, whose 95 % "
+              "Wilson interval must lie above zero", "ceiling", lambda ev: ev.ceiling_slope("twin"),
+              note=strongest, control=failing_at_strongest),
         Claim("strength_raises_failure", "Discussion",
-              "failure rises with the flow's strength relative to the boat's authority, under every method", source,
+              "failure rises with the flow's strength relative to the boat's authority, under every method (this "
+              "artifact's stronger reading of the Discussion, not its sentence)", source,
               f"{PLAN_BOOT}: the smallest over the eight methods of failure's least-squares slope against "
               "strength (peak flow / top speed), both boats' episodes, in points per 0.1", "planning",
               lambda ev: least(*(ev.strength_slope(m) for m in PAPER_METHODS)),

@@ -52,7 +52,7 @@ class Evidence:
     """
 
     def __init__(self, cfg, errors: dict, ablation_errors, probes, plan_episodes, params, train_data, test_data,
-                 flow_strength, replicates: dict | None = None):
+                 flow_strength, replicates: dict | None = None, ceiling=None):
         self.cfg, n_boot, seed = cfg, int(cfg["eval"]["bootstrap"]), cfg["seed"]
         sources = {0: {"errors": errors, "ablation_errors": ablation_errors, "plan_episodes": plan_episodes},
                    **dict(sorted((replicates or {}).items()))}
@@ -68,6 +68,7 @@ class Evidence:
                           for s, d in (("train", train_data), ("test", test_data))}
         self._pool_plan()
         self._read_strength(flow_strength)
+        self._read_ceiling(ceiling, n_boot, seed)
 
     def _read_run(self, train_seed: int, src: dict, n_boot: int, seed: int) -> dict:
         """One training seed's per-window errors, ablation errors and planning episodes, with its own resamples."""
@@ -105,6 +106,34 @@ class Evidence:
                 raise FigureError(f"{path}: no flow strength for {len(missing)} {b} episodes of the grid, e.g. "
                                   f"{missing[0]}")
             self.strength[b] = np.array([got[(b, *k)] for k in keys])
+
+    def _read_ceiling(self, path, n_boot, seed):
+        """The planner's ceiling's episodes (``results/plan/ceiling_episodes.csv``; None: none), per boat its
+        successes, each episode's flow strength and its resamples stratified by cell: ``self.ceiling``. Its
+        episodes are the first of each cell of the grid's (``plan.ceiling.episodes``), which no training
+        touches: seed 0's grid."""
+        from flowmo.plan.cell import CSV_COLUMNS
+
+        self.ceiling = {}
+        if path is None:
+            return
+        got = {}
+        for r in read_csv(path, CSV_COLUMNS):
+            if r["method"] != "ceiling":
+                raise FigureError(f"{path}: holds {r['method']} episodes, not only the planner's ceiling's")
+            got[(r["boat"], r["task"], r["flow"], int(r["episode"]))] = int(r["success"])
+        for b in BOATS:
+            grid = self.runs[0]["grid"][b]
+            keys = [k for k in grid if (b, *k) in got]
+            if len(keys) != sum(key[0] == b for key in got):
+                raise FigureError(f"{path}: {b} episodes of the planner's ceiling that are not the grid's")
+            if not keys:
+                continue
+            at = {k: i for i, k in enumerate(grid)}
+            cells = np.array([f"{t}/{f}" for t, f, _ in keys])
+            self.ceiling[b] = {"success": np.array([got[(b, *k)] for k in keys], dtype=np.float64),
+                               "strength": self.strength[b][[at[k] for k in keys]],
+                               "draws": stratified_draws(cells, n_boot, seed, ("claims", "ceiling", b))}
 
     @staticmethod
     def _read_plan(path, n_boot, seed, train_seed=0) -> dict:
@@ -280,23 +309,38 @@ class Evidence:
             self._flow_tests[m] = out
         return self._flow_tests[m]
 
+    def ceiling_slope(self, boat: str) -> Boot:
+        """The planner's ceiling's failure slope against flow strength on ``boat``, in points per 0.1 of
+        strength, with the bootstrap over its episodes stratified by cell (NaN without its episodes)."""
+        c = self.ceiling.get(boat)
+        if c is None:
+            return Boot(np.nan, np.full(int(self.cfg["eval"]["bootstrap"]), np.nan))
+        y = 100 * (1 - c["success"])
+        return Boot(_slope(c["strength"], y, np.ones_like(y)), _slope(c["strength"], y, c["draws"]))
+
+    def ceiling_strongest(self, boat: str):
+        """The planner's ceiling on ``boat`` in the strongest flow-strength bin its episodes reach: (bin label,
+        failures, episodes, failure % with its Wilson interval as an ``Est``); None without its episodes."""
+        from flowmo.plan.calibration import strength_bin, strength_bin_label
+
+        c = self.ceiling.get(boat)
+        if c is None:
+            return None
+        bins = strength_bin(c["strength"])
+        top = bins == bins.max()
+        k, n = int((1 - c["success"][top]).sum()), int(top.sum())
+        return strength_bin_label(int(bins.max())), k, n, self.wilson(k, n)
+
     def strength_slope(self, m: str, boats=BOATS) -> Boot:
         """Failure's least-squares slope against flow strength, in points per 0.1 of strength, over the
         episodes of ``boats`` (each boat's strength relative to its own authority), with the bootstrap over
         the shared episodes (stratified by cell, each boat's own draws). NaN where the strength does not vary."""
         x = np.concatenate([self.strength[b] for b in boats])
 
-        def slope(weights, y):
-            n = weights.sum(axis=-1)
-            mx, my = weights @ x / n, weights @ y / n
-            var = weights @ (x * x) / n - mx * mx
-            with np.errstate(invalid="ignore", divide="ignore"):
-                return 0.1 * (weights @ (x * y) / n - mx * my) / np.where(var > 1e-15, var, np.nan)
-
         def one(r):
             y = np.concatenate([100 * (1 - r["plan"][(m, b)]["success"]) for b in boats])
             w = np.concatenate([r["draws"][b] for b in boats], axis=1)
-            return Boot(slope(np.ones_like(x), y), slope(w, y))
+            return Boot(_slope(x, y, np.ones_like(x)), _slope(x, y, w))
 
         return self._across(one, m)
 
@@ -317,6 +361,16 @@ class Evidence:
         return {**data_counts(self.cfg, self.manifests["train"], self.manifests["test"]),
                 "episodes_per_cell": len(b0) // len(set(cells)), "episodes_per_bar": len(b0) // len(tasks),
                 "episodes_per_heatmap_cell": len(b0) // len(flows), "episodes_per_boat_and_method": len(b0)}
+
+
+def _slope(x, y, weights):
+    """The weighted least-squares slope of ``y`` against ``x`` per 0.1 of ``x``, for weights (N,) or (B, N) (one
+    slope per row); NaN where ``x`` does not vary."""
+    n = weights.sum(axis=-1)
+    mx, my = weights @ x / n, weights @ y / n
+    var = weights @ (x * x) / n - mx * mx
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return 0.1 * (weights @ (x * y) / n - mx * my) / np.where(var > 1e-15, var, np.nan)
 
 
 def data_counts(cfg: dict, train: dict, test: dict) -> dict:

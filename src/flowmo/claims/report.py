@@ -59,13 +59,14 @@ def seeds_sentence(seeds: list[int]) -> str:
 
 
 def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
-                 flow_strength, **runs) -> str:
+                 flow_strength, ceiling_episodes=None, **runs) -> str:
     """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
-    summary lines. ``runs``: the per-window error files of every model and training seed, and every other
-    seed's ablation errors and planning episodes (``seed_sources``)."""
+    summary lines. ``ceiling_episodes``: the planner's ceiling's episodes (its claim is inconclusive without
+    them). ``runs``: the per-window error files of every model and training seed, and every other seed's
+    ablation errors and planning episodes (``seed_sources``)."""
     errors, replicates = seed_sources(runs)
     ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
-                  replicates)
+                  replicates, ceiling_episodes)
     judged = judge(ev, profile_config("paper"))
     n = len(ev.seeds)
     profile = f"{profile_name(cfg)}; {n} training seed{'s' if n > 1 else ''}"

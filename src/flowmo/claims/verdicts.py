@@ -45,6 +45,7 @@ PROTOCOLS = {
     "learned": _LEARNED,
     "planning": (*_LEARNED, "plan.tasks", "plan.flows", "plan.planner", "plan.overrides"),
     "los": ("sim", "plan.tasks", "plan.flows"),
+    "ceiling": ("sim", "plan.tasks", "plan.flows", "plan.planner", "plan.overrides"),
     "params": ("models",),
     "counts": ("data", "windows", "train.pool", "eval.windows", "plan.episodes", "plan.tasks", "plan.flows"),
 }

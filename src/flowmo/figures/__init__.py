@@ -58,7 +58,8 @@ FIGURES = {
         {"table": "results/plan/failure_by_strength.csv"},
         "Supplementary figure (the paper has none like it): every method's failure % against flow strength, the "
         "flow's peak speed over the boat's still-water top speed, in the LOS calibration's bins, with 95 % Wilson "
-        "intervals (``results/plan/failure_by_strength.csv``). It backs the claims check's row for the "
+        "intervals (``results/plan/failure_by_strength.csv``), and the planner's ceiling over the true simulator "
+        "(dotted: perfect prediction). It backs the claims check's row for the "
         "Discussion's \"when the ambient flow magnitude exceeds the vehicle's effective control authority, "
         "planning can fail\"."),
     "qualitative_rollouts": Output(
@@ -98,6 +99,14 @@ TABLES = {
         "the probe table", {"probes": "results/eval/probes.csv"},
         "Frozen linear (ridge) probes: held-out R^2 from each model's latent (FlowMo-WM: z, c and [z, c]) to the "
         "boat's momentum, the local flow at the boat and the episode's drift summary."),
+    "ceiling": Output(
+        "supplementary table: the planner's ceiling beside the learned planners",
+        {"ceiling": "results/plan/ceiling_summary.csv", "summary": SUMMARY},
+        "Supplementary table (the paper has none like it): success % per boat and task, with 95 % Wilson intervals "
+        "and counts, of the shared planner over the true simulator (perfect prediction: the planner's ceiling, a "
+        "diagnostic, not one of the paper's methods) beside each learned planner over its world model, on the same "
+        "paired episodes (the ceiling on the first ``plan.ceiling.episodes`` of each cell). A low ceiling means "
+        "the planner limits the task; a high ceiling over a low learned planner, the model."),
     "params": Output(
         "the parameter-count table", {"params": "results/tables/params.csv"},
         "Parameter counts of the world models against the paper's.", formats=("tex", "md")),

@@ -3,7 +3,8 @@
 The Discussion: "when the ambient flow magnitude exceeds the vehicle's effective control authority, planning
 can fail even with accurate prediction". One panel per boat: failure % against flow strength (the flow's
 peak speed over the boat's still-water top speed, in the LOS calibration's bins), one line per method
-(learned planners solid, LOS references dashed), with 95 % Wilson intervals. Reads
+(learned planners solid, LOS references dashed, the planner's ceiling over the true simulator dotted: the
+Discussion's "even with accurate prediction"), with 95 % Wilson intervals. Reads
 ``results/plan/failure_by_strength.csv``.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from flowmo.figures.common import BOAT_LABELS, COLORS, LABELS, FigureError, read_csv, save_figure, setup_matplotlib
-from flowmo.names import BOATS, METHODS, MODELS
+from flowmo.names import BOATS, DIAGNOSTICS, METHODS, MODELS
 
 COLUMNS = ("method", "boat", "bin", "episodes", "failure_pct", "lo_pct", "hi_pct")
 
@@ -21,7 +22,7 @@ def build(table, pdf, png) -> None:
     rows = read_csv(table, COLUMNS)
     labels = list(dict.fromkeys(r["bin"] for r in sorted(rows, key=lambda r: float(r["bin"].split("-")[0]
                                                                                    .rstrip("+")))))
-    methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
+    methods = [m for m in METHODS + DIAGNOSTICS if any(r["method"] == m for r in rows)]
     if not methods:
         raise FigureError(f"{table}: no method's rows")
     plt = setup_matplotlib()
@@ -35,7 +36,7 @@ def build(table, pdf, png) -> None:
             f = np.array([float(r["failure_pct"]) for r in got])
             err = [f - np.array([float(r["lo_pct"]) for r in got]), np.array([float(r["hi_pct"]) for r in got]) - f]
             ax.errorbar(x, f, yerr=err, fmt="o", ms=2.5, capsize=1.5, linewidth=1, color=COLORS[m],
-                        linestyle="-" if m in MODELS else "--", label=LABELS[m])
+                        linestyle="-" if m in MODELS else ":" if m in DIAGNOSTICS else "--", label=LABELS[m])
         ax.set_xticks(range(len(labels)), labels, rotation=30)
         ax.set_xlabel("flow strength (peak flow / top speed)")
         ax.set_ylim(-2, 102)

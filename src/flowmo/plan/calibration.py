@@ -16,7 +16,7 @@ import csv
 import numpy as np
 
 from flowmo.io import write_csv
-from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, TASKS
+from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, LOS_METHODS, TASKS
 from flowmo.paper.values import TABLE1
 from flowmo.plan.cell import PlanError, cell_episodes, read_cells
 from flowmo.sim import top_speed
@@ -128,13 +128,17 @@ FAILURE_BY_STRENGTH_COLUMNS = ("method", "boat", "bin", "episodes", "failures", 
                                "mean_strength")
 
 
-def write_failure_by_strength(cfg, episodes, strengths, table) -> str:
+def write_failure_by_strength(cfg, episodes, strengths, table, ceiling=None) -> str:
     """Every method's failure against flow strength relative to the boat's authority (the Discussion's "when the
     ambient flow magnitude exceeds the vehicle's effective control authority"): from the grid's episodes
     (``episodes``, ``results/plan/episodes.csv``), each episode's strength (``strengths``: the cells' own
     episodes drawn again, no simulation) and the failure % with Wilson intervals of every (method, boat,
-    ``STRENGTH_BINS`` bin) (``table``)."""
+    ``STRENGTH_BINS`` bin) (``table``). ``ceiling`` (``results/plan/ceiling_episodes.csv``): the planner's
+    ceiling's episodes, the first of each cell's, whose rows follow the methods'."""
     rows = read_cells([episodes])
+    diagnostic = read_cells([ceiling]) if ceiling is not None else []
+    if any(r["method"] not in DIAGNOSTICS for r in diagnostic):
+        raise PlanError(f"{ceiling}: holds episodes of a method that is not a diagnostic")
     out_strength, out_table = [], []
     for boat in BOATS:
         mine = [r for r in rows if r["boat"] == boat]
@@ -147,12 +151,20 @@ def write_failure_by_strength(cfg, episodes, strengths, table) -> str:
             s = cell_strengths(cfg, boat, task, flow, 1 + max(i for t, f, i in keys if (t, f) == (task, flow)))
             strength.update({(task, flow, i): float(v) for i, v in enumerate(s)})
         out_strength += [[boat, t, f, i, f"{strength[(t, f, i)]:.6f}"] for t, f, i in keys]
-        for method in dict.fromkeys(r["method"] for r in mine):
-            got = {(r["task"], r["flow"], int(r["episode"])): int(r["success"]) for r in mine if r["method"] == method}
-            if set(got) != set(keys):
-                raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
-            s = np.array([strength[k] for k in keys])
-            failed = np.array([1 - got[k] for k in keys], dtype=bool)
+        theirs = [r for r in diagnostic if r["boat"] == boat]
+        for method in dict.fromkeys(r["method"] for r in mine + theirs):
+            got = {(r["task"], r["flow"], int(r["episode"])): int(r["success"]) for r in mine + theirs
+                   if r["method"] == method}
+            if method in DIAGNOSTICS:
+                if not set(got) <= set(keys):
+                    raise PlanError(f"{ceiling}: {method} on the {boat} has episodes that are not the grid's")
+                met = [k for k in keys if k in got]
+            else:
+                if set(got) != set(keys):
+                    raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
+                met = keys
+            s = np.array([strength[k] for k in met])
+            failed = np.array([1 - got[k] for k in met], dtype=bool)
             bins = strength_bin(s)
             for b in range(len(STRENGTH_BINS) - 1):
                 sel = bins == b

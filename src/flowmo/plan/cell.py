@@ -5,7 +5,9 @@ family) with the episode number, never from the method: every method meets
 the same starts, goals, physical parameters and flow instances, so
 comparisons are paired.  LOS cells import neither torch nor the models; a
 learned cell loads its trained model and runs the shared sampling planner
-over it.
+over it; a cell of the planner's ceiling (``ceiling``, a diagnostic, not one
+of the paper's methods) runs the same planner over the true simulator, on the
+first ``plan.ceiling.episodes`` of the cell's episodes.
 
 Outputs of a cell: a CSV with one row per episode (success, final distance
 to the terminal goal, energy, steps) and a compressed ``.npz`` of the
@@ -19,7 +21,7 @@ import numpy as np
 
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_write_bytes, npz_bytes, read_csv_rows, write_csv
-from flowmo.names import BOATS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
+from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, LOS_METHODS, METHODS, TASKS
 from flowmo.plan.los import LOSSettings
 from flowmo.plan.planner import CEMPlanner, PlannerSettings
 from flowmo.plan.runner import run_los, run_planned
@@ -35,7 +37,7 @@ class PlanError(FlowmoError, ValueError):
 
 
 def check_cell(method: str, boat: str, task: str, flow: str) -> None:
-    for value, allowed, what in ((method, METHODS, "method"), (boat, BOATS, "boat"), (task, TASKS, "task"),
+    for value, allowed, what in ((method, METHODS + DIAGNOSTICS, "method"), (boat, BOATS, "boat"), (task, TASKS, "task"),
                                  (flow, FLOW_FAMILIES, "flow family")):
         if value not in allowed:
             raise PlanError(f"unknown {what} {value!r}; expected one of {tuple(allowed)}")
@@ -83,11 +85,23 @@ def planner_settings(planner: dict) -> tuple[PlannerSettings, int]:
 def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file=None, log=print) -> dict:
     """Run the cell's episodes under ``method`` (its trained ``model_file`` for learned methods)."""
     check_cell(method, boat, task, flow)
-    instances, params, flows = cell_episodes(cfg, boat, task, flow)
+    cap = cfg["plan"]["ceiling"]["episodes"] if method == "ceiling" else None
+    instances, params, flows = cell_episodes(cfg, boat, task, flow, None if cap is None else
+                                             min(int(cap), int(cfg["plan"]["episodes"])))
     n = len(instances)
     dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
     boats = [boat] * n
-    if method in LOS_METHODS:
+    if method == "ceiling":
+        if model_file is not None:
+            raise PlanError("the planner's ceiling plans over the true simulator and takes no model file")
+        from flowmo.plan.oracle import run_oracle_planned
+
+        settings, replan_every = planner_settings(cfg["plan"]["planner"])
+        log(f"ceiling/{boat}/{task}/{flow}: {n} episodes, planner {settings} over the true simulator, replanning "
+            f"every {replan_every} steps")
+        res = run_oracle_planned(boat, instances, params, flows, settings, replan_every,
+                                 rng_for(cfg["seed"], "planner", method, boat, task, flow), dt, substeps)
+    elif method in LOS_METHODS:
         if model_file is not None:
             raise PlanError(f"{method} is a LOS controller and takes no model file")
         settings = LOSSettings.from_config(cfg["plan"]["los"])
@@ -196,7 +210,7 @@ def summarize(*cells, summary, episodes=None) -> str:
     dist = np.array([float(r["final_distance"]) for r in rows])
     energy = np.array([float(r["energy"]) for r in rows])
     steps = np.array([int(r["steps"]) for r in rows], dtype=np.float64)
-    canon = {"method": METHODS, "boat": BOATS, "task": TASKS, "flow": FLOW_FAMILIES}
+    canon = {"method": METHODS + DIAGNOSTICS, "boat": BOATS, "task": TASKS, "flow": FLOW_FAMILIES}
     if episodes is not None:  # rows in the canonical order of methods, boats, tasks, families, then by episode
         rank = {k: {name: i for i, name in enumerate(names)} for k, names in canon.items()}
         keys = [np.array([rank[k][v] for v in columns[k]]) for k in canon]

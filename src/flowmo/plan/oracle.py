@@ -1,8 +1,9 @@
-"""The true simulator as the planner's model: a privileged diagnostic, never a method of the grid.
+"""The true simulator as the planner's model: a privileged diagnostic, not one of the paper's methods.
 
 It gives the planner perfect predictions, so its success at a budget is the best any world model could reach
-with the shared planner at that budget (the planner's ceiling). The tests use it to check the planner and
-its cost.
+with the shared planner at that budget (the planner's ceiling). The grid runs it as its diagnostic method
+``ceiling`` (``flowmo.plan.cell``), on the same paired episodes as every method; the tests use it to check the
+planner and its cost.
 """
 
 from __future__ import annotations
