@@ -397,3 +397,16 @@ def test_compare_runs_save_writes_a_reference_that_compares_equal(reference, tmp
     assert not marked_lines(lines) and counts(lines).startswith("marked: prediction 0 of 240;")
     assert json.loads((dest / MANIFEST).read_text()) == planted_manifest()
     assert cmp.read_manifest(dest) == cmp.read_manifest(reference)
+
+
+def test_the_shipped_reference_is_a_whole_default_run_of_this_checkouts_claims():
+    """``reference/default/`` reads as a run: its four summaries are well formed, its manifest names the default
+    profile and a clean tree, and it holds every model, method and claim that this checkout's run would."""
+    from flowmo.claims.catalogue import claims
+    from flowmo.names import METHODS, MODELS
+
+    ref = read_run(REPO_ROOT / "reference" / "default")
+    assert ref.manifest["profile"]["name"] == "default" and ref.manifest["repository"]["clean"] is True
+    assert {key[0] for key in ref.prediction} == set(MODELS)
+    assert {key[0] for key in ref.planning} == set(METHODS)
+    assert set(ref.claims) == {c.id for c in claims()}, "the reference is stale: save it again"
