@@ -133,7 +133,8 @@ def main():
             print(f"    {LABELS[m]:24s} success {v[0]:5.1f} [{v[1]:5.1f}, {v[2]:5.1f}] ({p[0]:5.1f})  dist "
                   f"{v[3]:.3f} ({p[1]:.3f})  energy {v[4]:6.1f} ({p[2]:6.1f})  steps {v[5]:6.1f} ({p[3]:6.1f})")
             rows.append([args.boat, args.episodes, full.cruise[args.boat], full.slow_radius[args.boat],
-                         full.turn_limit[args.boat], full.cross_track_sway, full.cross_track_damping, m, *(f"{x:.3f}" for x in v), *p,
+                         full.turn_limit[args.boat], full.cross_track_sway, full.cross_track_damping, m,
+                         *(f"{x:.3f}" for x in v), *p,
                          f"{obj:.5f}", int(not infeasible)])
     out = REPO_ROOT / args.out if not os.path.isabs(args.out) else args.out
     write_csv(out, COLUMNS, rows)

@@ -11,8 +11,17 @@ import pytest
 from conftest import QUICK_PROFILE, REPO_MARK, checkout_copy, snakemake
 
 from flowmo.claims.catalogue import claims
-from flowmo.names import (COLORS, DIAGNOSTICS, LABELS, MACROS, METHODS, MODEL_REGISTRY, MODELS, PAPER_METHODS,
-                          PAPER_MODELS)
+from flowmo.names import (
+    COLORS,
+    DIAGNOSTICS,
+    LABELS,
+    MACROS,
+    METHODS,
+    MODEL_REGISTRY,
+    MODELS,
+    PAPER_METHODS,
+    PAPER_MODELS,
+)
 
 #: A small world model of its own: the current frame's embedding, a linear latent and a residual MLP step.
 TOY_MODULE = '''"""A toy world model: the current frame's latent rolled forward by a residual MLP."""

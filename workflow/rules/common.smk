@@ -8,7 +8,17 @@ from flowmo.figures import FIGURES, TABLES
 from flowmo.figures import entries as output_entries, inputs_of as output_files
 from flowmo.config import RUN_CONFIG_VARIABLE, validate as validate_config, write_run_config
 from flowmo.device import REQUIRE_CUDA_VARIABLE
-from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, LOS_METHODS, METHODS, MODELS, SEED_DIR_PATTERN, SPLITS, TASKS
+from flowmo.names import (
+    BOATS,
+    DIAGNOSTICS,
+    FLOW_FAMILIES,
+    LOS_METHODS,
+    METHODS,
+    MODELS,
+    SEED_DIR_PATTERN,
+    SPLITS,
+    TASKS,
+)
 from flowmo.names import seed_dir, seed_of
 from flowmo.stages import STAGES, job_config
 

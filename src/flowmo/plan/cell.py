@@ -37,8 +37,8 @@ class PlanError(FlowmoError, ValueError):
 
 
 def check_cell(method: str, boat: str, task: str, flow: str) -> None:
-    for value, allowed, what in ((method, METHODS + DIAGNOSTICS, "method"), (boat, BOATS, "boat"), (task, TASKS, "task"),
-                                 (flow, FLOW_FAMILIES, "flow family")):
+    for value, allowed, what in ((method, METHODS + DIAGNOSTICS, "method"), (boat, BOATS, "boat"),
+                                 (task, TASKS, "task"), (flow, FLOW_FAMILIES, "flow family")):
         if value not in allowed:
             raise PlanError(f"unknown {what} {value!r}; expected one of {tuple(allowed)}")
 
