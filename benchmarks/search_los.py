@@ -1,9 +1,9 @@
 """A grid search of the LOS controllers' unstated details against the paper's LOS block (by hand).
 
 For one boat, every point of a grid over ``plan.los``'s settings for that boat (its cruise command,
-slow-down radius and turn limit; the triangle's cross-track sway gain and damping) runs the three honest LOS controllers
-(PID/LOS, No-Flow LOS, Current-Estimator LOS; Oracle-Flow LOS is left out, as PROTOCOL 15 says) on the grid's
-own paired episodes of every (task, flow family) cell, and scores the point by the rule written in
+slow-down radius and turn limit; the triangle's cross-track sway gain and damping) runs the three honest LOS
+controllers (PID/LOS, No-Flow LOS, Current-Estimator LOS; Oracle-Flow LOS is left out, as PROTOCOL 15 says) on
+the grid's own paired episodes of every (task, flow family) cell, and scores the point by the rule written in
 ``paper/PROTOCOL.md`` section 15 before the search:
 
 * the objective: the sum, over the three controllers and their final distance, energy and steps, of the

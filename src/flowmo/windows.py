@@ -23,7 +23,7 @@ import torch
 from flowmo.names import HISTORY
 from flowmo.render import hull_scale_for, render
 from flowmo.seeding import rng_for
-from flowmo.sim import WORKSPACE
+from flowmo.sim import pose_targets  # noqa: F401  (the windows' targets; imported from here too)
 
 
 def valid_times(steps: int, horizon: int) -> np.ndarray:
@@ -46,14 +46,6 @@ def draw_pool(windows: np.ndarray, size: int, seed: int, name: str) -> np.ndarra
         raise ValueError(f"pool of {size} windows asked for, but only {len(windows)} valid windows exist")
     pick = rng_for(seed, "pool", name).permutation(len(windows))[:size]
     return windows[pick]
-
-
-def pose_targets(states):
-    """Normalized poses (..., 4) = (x/10, y/10, cos psi, sin psi) from states (..., >=3), a numpy array or a
-    torch tensor (the batcher's gathers on a CUDA device), returned as the same kind."""
-    xp = torch if isinstance(states, torch.Tensor) else np
-    return xp.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE,
-                     xp.cos(states[..., 2]), xp.sin(states[..., 2])], -1)
 
 
 class WindowBatcher:

@@ -155,14 +155,11 @@ def write_failure_by_strength(cfg, episodes, strengths, table, ceiling=None) -> 
         for method in dict.fromkeys(r["method"] for r in mine + theirs):
             got = {(r["task"], r["flow"], int(r["episode"])): int(r["success"]) for r in mine + theirs
                    if r["method"] == method}
-            if method in DIAGNOSTICS:
-                if not set(got) <= set(keys):
-                    raise PlanError(f"{ceiling}: {method} on the {boat} has episodes that are not the grid's")
-                met = [k for k in keys if k in got]
-            else:
-                if set(got) != set(keys):
-                    raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
-                met = keys
+            met = [k for k in keys if k in got]  # a diagnostic meets a part of the grid, a method all of it
+            if len(met) < len(got):
+                raise PlanError(f"{ceiling}: {method} on the {boat} has episodes that are not the grid's")
+            if method not in DIAGNOSTICS and len(met) < len(keys):
+                raise PlanError(f"{episodes}: {method} on the {boat} did not meet every episode of the grid")
             s = np.array([strength[k] for k in met])
             failed = np.array([1 - got[k] for k in met], dtype=bool)
             bins = strength_bin(s)

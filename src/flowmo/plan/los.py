@@ -13,9 +13,10 @@ sideways nor turn on the spot, slows over a longer one), so near a goal a
 current the command cannot overcome holds the boat off it (a P law's
 steady-state error).  The triangle, fully actuated, can also correct its
 cross-track error through sway, with or without a flow estimate.  A PD (PID)
-heading law gives the yaw command, bounded by the boat's turn limit.  The twin boat turns by differential
-thrust and can only correct drift by heading off its course; the triangle
-allocates [surge, sway, yaw] through B^-1 and can push sideways.
+heading law gives the yaw command, bounded by the boat's turn limit.  The
+twin boat turns by differential thrust and can only correct drift by heading
+off its course; the triangle allocates [surge, sway, yaw] through B^-1 and
+can push sideways.
 
 * ``noflow_los``: heading = course, no drift term, no integral action: it
   ignores ambient transport.

@@ -12,8 +12,7 @@ import numpy as np
 
 from flowmo.plan.planner import CEMPlanner
 from flowmo.plan.runner import run_planned
-from flowmo.sim import Dynamics
-from flowmo.windows import pose_targets
+from flowmo.sim import Dynamics, pose_targets
 
 
 class OraclePredictor:

@@ -29,6 +29,7 @@ the yaw rate are kept).
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -185,3 +186,14 @@ def rollout(boat: str, params: VehicleParams, flow: Flow, state0, actions, dt: f
         params = params.values
     return rollout_batch([boat], np.asarray(params)[None], [flow], np.asarray(state0)[None],
                          np.asarray(actions)[None], dt, substeps)[0]
+
+
+def pose_targets(states):
+    """Normalized poses (..., 4) = (x/10, y/10, cos psi, sin psi) from states (..., >=3), a numpy array or a
+    torch tensor (the batcher's gathers on a CUDA device), returned as the same kind. Torch is not imported
+    here: a tensor can only come from a process that has imported it (the planner's ceiling over the true
+    simulator never does)."""
+    torch = sys.modules.get("torch")
+    xp = torch if torch is not None and isinstance(states, torch.Tensor) else np
+    return xp.stack([states[..., 0] / WORKSPACE, states[..., 1] / WORKSPACE,
+                     xp.cos(states[..., 2]), xp.sin(states[..., 2])], -1)
