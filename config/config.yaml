@@ -153,6 +153,28 @@ eval:
   probe_alphas: [-4, 8, 25]      # probes' ridge penalties, logspace(low, high, count): the grid of their
                                  # CV grouped by episode, a chosen edge refused unless flat there (PROTOCOL 11)
 
+ood:                             # flows outside the training distribution: test splits that are evaluated, never
+                                 # trained on, each changing one thing against sim.flows (PROTOCOL 23)
+  splits:
+    stronger:                    # flow speed beyond the training range, every family that has a speed
+      episodes: 240              # generated like the test split (boats, modes, steps); paper: 480
+      windows: 2048              # evaluation windows drawn from them; paper: 16,384
+      families: [uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
+                 random_fourier]
+      flows: {speed: [0.45, 0.75]}          # over sim.flows; training: [0.15, 0.45]
+    sharper:                     # spatial scales below the training ranges, at the training speeds
+      episodes: 240
+      windows: 2048
+      families: [vortex, source_sink, source_sink_pair, gradient, shear, turbulent_patch, random_fourier]
+      flows:
+        vortex: {core_radius: [0.6, 1.5]}             # training: [1.5, 3.5]
+        source_sink: {core_radius: [0.6, 1.5]}        # [1.5, 3.0]
+        source_sink_pair: {core_radius: [0.5, 1.2]}   # [1.2, 2.5]
+        gradient: {sharpness: [3.0, 9.0]}             # [1.0, 3.0]: the transition 5/k m wide, narrower
+        shear: {width: [0.3, 1.0]}                    # [1.0, 3.0]
+        turbulent_patch: {eddy_core: [0.25, 0.6]}     # [0.6, 1.2]
+        random_fourier: {wavelength: [1.5, 2.5]}      # [2.5, 10.0]
+
 plan:                            # downstream planning grid: 8 methods x 2 boats x tasks x flow families
   episodes: 2                    # per cell, the same for every method; paper: 50
   tasks: [reach, station_keeping, square, zigzag]

@@ -26,6 +26,11 @@ train:
 eval:
   windows: 16384
 
+ood:                             # the test split's sizes
+  splits:
+    stronger: {episodes: 480, windows: 16384}
+    sharper: {episodes: 480, windows: 16384}
+
 plan:
   episodes: 50                   # 8 methods x 2 boats x 4 tasks x 10 families = 640 cells x 50 episodes
   ceiling:

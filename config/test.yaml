@@ -24,6 +24,11 @@ eval:
   batch: 32
   bootstrap: 50
 
+ood:                             # each flows-outside-training split, tiny
+  splits:
+    stronger: {episodes: 6, windows: 48}
+    sharper: {episodes: 6, windows: 48}
+
 plan:                            # 8 methods x 2 boats x 1 task x 2 families = 32 cells of 1 episode
   episodes: 1
   tasks: [reach]

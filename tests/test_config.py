@@ -74,7 +74,7 @@ def test_job_config_holds_exactly_what_the_stage_reads(cfg):
         job_config(cfg, "train", model="mpc")
     for name, st in STAGES.items():  # every stage's paths exist in the default config
         ids = {k: {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach",
-                   "flow": "none", "train_seed": 1}[k] for k in st.ids}
+                   "flow": "none", "train_seed": 1, "ood": "stronger"}[k] for k in st.ids}
         job_config(cfg, name, **ids)
 
 
@@ -87,11 +87,12 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
     other = copy.deepcopy(cfg)
     other["render"]["hull_scale"] = 2.5
     ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
-           "train_seed": 0}
+           "train_seed": 0, "ood": "stronger"}
     changed = {name for name, st in STAGES.items()
                if job_config(cfg, name, **{k: ids[k] for k in st.ids})
                != job_config(other, name, **{k: ids[k] for k in st.ids})}
-    assert changed == {"train", "evaluate", "ablation", "probes", "plan_cell_learned", "paper_numbers", "claims"}
+    assert changed == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned", "paper_numbers",
+                       "claims"}
     for bad in ("large", 0, -1):
         wrong = copy.deepcopy(cfg)
         wrong["render"]["hull_scale"] = bad
@@ -107,7 +108,8 @@ def test_training_seeds_decide_which_jobs_exist_and_no_jobs_config(cfg):
     three = copy.deepcopy(cfg)
     three["train"]["seeds"] = [0, 1, 2]
     validate(three)
-    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none"}
+    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
+           "ood": "stronger"}
     for name, st in STAGES.items():
         one = job_config(cfg, name, **{k: ids[k] for k in st.ids if k in ids})
         assert one == job_config(three, name, **{k: ids[k] for k in st.ids if k in ids}), name

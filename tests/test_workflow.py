@@ -71,20 +71,23 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims, and
     # with TeX Live the paper)
     reports = {"paper_numbers", "claims"} | ({"paper"} if shutil.which("latexmk") else set())
+    # every model's evaluation outside the training distribution reads its checkpoint and the eval settings
+    ood = {"evaluate_ood", "summarize_ood", "fig_ood_strength"}
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
-        | reports
+        | reports | ood
     planning = {"summarize_plan", "los_calibration", "fig_los_calibration", "tab_planning", "fig_failure_by_flow",
                 "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength", "tab_ceiling"} | reports
     got = planned(workdir, render)
     assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
         | planning, "images change: models retrain, learned cells replan, LOS cells stay"
     assert got["train"] == got["evaluate"] == len(MODELS), "every model"
+    assert got["evaluate_ood"] == len(cfg["ood"]["splits"]), "each split outside the training distribution, once"
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
     arch = tmp_path / "arch.yaml"
     arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
     got = planned(workdir, arch)
     assert set(got) == {"all", "train", "count_params", "evaluate", "gather_prediction", "probes",
-                        "plan_cell_learned", "tab_params", "tab_probes", "fig_prediction_success"} | planning, \
+                        "plan_cell_learned", "tab_params", "tab_probes", "fig_prediction_success"} | ood | planning, \
         "one model's architecture: that model and what reads it (not FlowMo-WM's ablation or architecture figure)"
     assert got["train"] == got["evaluate"] == 1, "that model's training and evaluation only"
     assert got["plan_cell_learned"] == cells_per_method, "only that model's cells"
@@ -92,6 +95,12 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     style.write_text(base.replace("bootstrap: 50", "bootstrap: 60"))
     got = planned(workdir, style)
     assert set(got) == {"all", "evaluate"} | evaluation and got["evaluate"] == len(MODELS)
+    split = tmp_path / "ood.yaml"
+    split.write_text(base.replace("stronger: {episodes: 6,", "stronger: {episodes: 8,"))
+    got = planned(workdir, split)
+    # (the numbers rerun too, as in every case here: their command names the config files, and this one is new)
+    assert set(got) == {"all", "generate_ood_dataset"} | ood | reports, "one split outside the training distribution"
+    assert got["generate_ood_dataset"] == got["evaluate_ood"] == 1, "that split only"
     planner = tmp_path / "planner.yaml"
     planner.write_text(base.replace("candidates: 8", "candidates: 12"))
     got = planned(workdir, planner)
@@ -131,6 +140,17 @@ def test_evaluation_outputs(workdir):
         "inferred", "zero", "shuffled"}
     assert ev.joinpath("probes.csv").read_text().startswith("model,features,target,r2,lo,hi,n_fit,n_score")
     assert {p.name for p in ev.joinpath("errors").iterdir()} == {f"{m}.npz" for m in MODELS} | {"ablation.npz"}
+    from flowmo.ood import read_summary
+
+    splits = list(profile("test")["ood"]["splits"])
+    assert {p.name for p in ev.joinpath("ood").iterdir()} == set(splits)
+    for n in splits:
+        assert {r.split(",")[0] for r in ev.joinpath("ood", n, "prediction.csv").read_text().splitlines()[1:]} \
+            == {*MODELS, "flowmo:zero", "flowmo:shuffled"}, "every model, and FlowMo-WM's ablated contexts"
+    rows = read_summary(ev / "ood_summary.csv")
+    assert {r["split"] for r in rows} >= {"test", *splits}
+    assert {r["label"] for r in rows} == {*MODELS, "flowmo:zero", "flowmo:shuffled", "margin", "context_benefit",
+                                          "windows"}
 
 
 def test_planning_grid_outputs(workdir):

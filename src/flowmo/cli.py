@@ -109,6 +109,8 @@ def parser() -> argparse.ArgumentParser:
             if IDENTITIES[key] is None:  # the training seed: an integer, 0 where not given
                 p.add_argument(f"--{key.replace('_', '-')}", dest=key, type=int, default=0, metavar="N",
                                help="training seed, one of train.seeds (default 0)")
+            elif IDENTITIES[key] is str:  # a split outside the training distribution: a name of ood.splits
+                p.add_argument(f"--{key}", required=True, metavar="NAME", help="a split name of ood.splits")
             else:
                 p.add_argument(f"--{key}", required=True, choices=IDENTITIES[key])
         p.add_argument("paths", nargs="*", help="input files given by position (where the stage takes a list)")

@@ -136,6 +136,7 @@ def _check_semantics(cfg: dict) -> None:
     for path, (lo, hi) in _walk_ranges(cfg["sim"], ["sim"]):
         if lo > hi:
             raise ConfigError(f"config key {_key(path)}: range [{lo}, {hi}] has low > high")
+    _check_ood(cfg)
     for key in ("boats", "modes", "flow_families"):
         if not sum(cfg["data"][key].values()) > 0:
             raise ConfigError(f"config key data.{key}: proportions must have a positive sum")
@@ -169,6 +170,44 @@ def _check_semantics(cfg: dict) -> None:
         if settings["replan_every"] > settings["horizon"]:
             raise ConfigError(f"config key {where}.replan_every: {settings['replan_every']} executed steps "
                               f"exceed the planned horizon ({settings['horizon']})")
+
+
+def _check_ood(cfg: dict) -> None:
+    """Every split of ``ood.splits`` lies outside the training distribution: each of its ``flows`` ranges
+    replaces an existing range of ``sim.flows`` and overlaps it at most at an edge; a split without ranges
+    draws only families the training split never draws (weight 0 in ``data.flow_families``)."""
+    train_ranges = {tuple(path[2:]): r for path, r in _walk_ranges(cfg["sim"]["flows"], ["sim", "flows"])}
+    for name, split in cfg["ood"]["splits"].items():
+        where = f"ood.splits.{name}"
+        for path, node in _walk_leaves(split["flows"], []):
+            key = f"{where}.flows.{'.'.join(path)}"
+            if tuple(path) not in train_ranges:
+                raise ConfigError(f"config key {key}: not a range of sim.flows (the split's flows replace "
+                                  f"ranges of sim.flows: {', '.join('.'.join(k) for k in train_ranges)})")
+            if not (isinstance(node, list) and len(node) == 2 and all(isinstance(x, (int, float)) for x in node)):
+                raise ConfigError(f"config key {key}: {node!r} is not a [low, high] range")
+            lo, hi = node
+            tlo, thi = train_ranges[tuple(path)]
+            if lo > hi:
+                raise ConfigError(f"config key {key}: range [{lo}, {hi}] has low > high")
+            if max(lo, tlo) < min(hi, thi):
+                raise ConfigError(f"config key {key}: [{lo}, {hi}] overlaps the training range "
+                                  f"sim.flows.{'.'.join(path)} [{tlo}, {thi}]; a split outside the training "
+                                  "distribution may touch it only at an edge")
+        if not split["flows"]:
+            seen = [f for f in split["families"] if cfg["data"]["flow_families"][f] > 0]
+            if seen:
+                raise ConfigError(f"config key {where}: no flow range changed and families {seen} are in the "
+                                  "training split (data.flow_families): the split is not outside the training "
+                                  "distribution")
+
+
+def _walk_leaves(node, path):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _walk_leaves(v, [*path, k])
+    else:
+        yield path, node
 
 
 def write_run_config(cfg: dict, folder) -> Path:

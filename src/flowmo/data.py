@@ -73,12 +73,34 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+#: The prefix of a split outside the training distribution: ``ood/<name>`` is ``ood.splits.<name>``.
+OOD = "ood/"
+
+
+def split_config(cfg: dict, split: str) -> tuple[dict, int]:
+    """The sections ``seed``, ``sim`` and ``data`` an episode of ``split`` is drawn under, and the split's episode
+    count. A training or test split takes ``cfg``'s own; an ``ood/<name>`` split takes ``ood.splits.<name>``'s
+    ranges merged over ``sim.flows`` and its families, equally weighted, as ``data.flow_families``."""
+    if split in SPLITS:
+        return {k: cfg[k] for k in ("seed", "sim", "data")}, int(cfg["data"][f"{split}_episodes"])
+    name = split[len(OOD):] if split.startswith(OOD) else None
+    splits = cfg.get("ood", {}).get("splits", {})
+    if name not in splits:
+        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS} or ood/<name> for a name of "
+                         f"ood.splits ({', '.join(splits) or 'none configured'})")
+    from flowmo.config import merge
+
+    ood = splits[name]
+    sim = {**cfg["sim"], "flows": merge(cfg["sim"]["flows"], ood["flows"])}
+    data = {**cfg["data"], "flow_families": {f: int(f in ood["families"]) for f in FLOW_FAMILIES}}
+    return {"seed": cfg["seed"], "sim": sim, "data": data}, int(ood["episodes"])
+
+
 def build_episodes(cfg: dict, split: str) -> tuple[dict[str, np.ndarray], dict[str, list[str]]]:
-    """Sample and simulate every episode of ``split``: the dataset's columns, plus flow-parameter names."""
-    if split not in SPLITS:
-        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}")
-    sim, data = cfg["sim"], cfg["data"]
-    n = int(data[f"{split}_episodes"])
+    """Sample and simulate every episode of ``split`` (``split_config``): the dataset's columns, plus
+    flow-parameter names. Each episode draws from its own seed, (master seed, split, index)."""
+    drawn, n = split_config(cfg, split)
+    sim, data = drawn["sim"], drawn["data"]
     specs = [sample_episode(cfg["seed"], split, i, sim, data) for i in range(n)]
     parts = [simulate(specs[i:i + CHUNK], sim["dt"], sim["substeps"]) for i in range(0, n, CHUNK)]
     cols = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -101,10 +123,16 @@ def build_episodes(cfg: dict, split: str) -> tuple[dict[str, np.ndarray], dict[s
     return cols, {f: names[f] for f in FLOW_FAMILIES if f in names}
 
 
+def generate_ood_dataset(cfg: dict, ood: str, dataset: str | Path, log=print) -> Path:
+    """Generate the split ``ood.splits.<ood>``, outside the training distribution (``split_config``)."""
+    return generate_dataset(cfg, OOD + ood, dataset, log)
+
+
 def generate_dataset(cfg: dict, split: str, dataset: str | Path, log=print) -> Path:
     """Generate ``split`` from ``cfg`` (sections seed, sim, data) into the directory ``dataset``, atomically."""
     t0 = time.perf_counter()
     cols, flow_names = build_episodes(cfg, split)
+    drawn, _ = split_config(cfg, split)
     t_sim = time.perf_counter() - t0
     out = Path(dataset)
     manifest = {
@@ -116,7 +144,7 @@ def generate_dataset(cfg: dict, split: str, dataset: str | Path, log=print) -> P
         "dt": float(cfg["sim"]["dt"]),
         "substeps": int(cfg["sim"]["substeps"]),
         "seed": int(cfg["seed"]),
-        "config": {"seed": cfg["seed"], "sim": cfg["sim"], "data": cfg["data"]},
+        "config": drawn,
         "vocab": {"boat": list(BOATS), "mode": list(MODES), "flow_family": list(FLOW_FAMILIES)},
         "flow_param_names": flow_names,
         "columns": {},
@@ -142,6 +170,23 @@ def generate_dataset(cfg: dict, split: str, dataset: str | Path, log=print) -> P
         counts = np.bincount(cols[key], minlength=len(vocab))
         log(f"  {key}: " + ", ".join(f"{v}={c}" for v, c in zip(vocab, counts)))
     return out
+
+
+def dataset_flows(ds: Dataset) -> list:
+    """Each episode's flow instance (``flowmo.sim.flows.Flow``), rebuilt from its ``flow_family`` and
+    ``flow_params`` columns and the manifest's parameter names."""
+    from flowmo.sim.flows import Flow
+
+    names = ds.manifest["flow_param_names"]
+    flows = []
+    for fam, row in zip(ds["flow_family"], ds["flow_params"]):
+        family = FLOW_FAMILIES[int(fam)]
+        params: dict = {}
+        for name, value in zip(names.get(family, []), row):
+            params.setdefault(name.split("[")[0], []).append((name, value))
+        flows.append(Flow(family, {k: np.asarray(v[0][1] if v[0][0] == k else [x for _, x in v], dtype=np.float64)
+                                   for k, v in params.items()}))
+    return flows
 
 
 @dataclass

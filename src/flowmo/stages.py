@@ -25,9 +25,11 @@ from flowmo.figures import module as figure_module
 from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
 
 #: The choices of each identity a stage can take (its wildcards). ``train_seed`` is one of ``train.seeds``: any
-#: non-negative integer, 0 where not given.
+#: non-negative integer, 0 where not given. ``ood`` is a name of ``ood.splits`` (``str``: any such name).
 IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS + DIAGNOSTICS, "boat": BOATS, "task": TASKS,
-              "flow": FLOW_FAMILIES, "train_seed": None}
+              "flow": FLOW_FAMILIES, "train_seed": None, "ood": str}
+#: An ``ood.splits`` name (the config schema's pattern).
+OOD_NAME = re.compile(r"[a-z][a-z0-9_]*")
 #: Config paths that say which jobs a run has, not what any job computes: no job's config holds them, so adding a
 #: training seed reruns nothing of the others.
 RUN_KEYS = ("train.seeds",)
@@ -59,12 +61,22 @@ class Stage:
 STAGES = {
     "generate_dataset": Stage("flowmo.data:generate_dataset", "simulate one split's episodes into a dataset",
                               ("seed", "sim", "data"), ids=("split",), torch=True),
+    "generate_ood_dataset": Stage("flowmo.data:generate_ood_dataset", "simulate one split outside the training "
+                                  "distribution (ood.splits) into a dataset",
+                                  ("seed", "sim", "data", "ood.splits.{ood}"), ids=("ood",), torch=True),
     "train": Stage("flowmo.train:train", "train one world model on the training split (one training seed)",
                    TRAINING, ("model", "train_seed"), torch=True, device=True),
     "count_params": Stage("flowmo.models:write_param_table", "every model's parameter count against the "
                           "paper's", ("models",), torch=True),
     "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
                       EVALUATION, ("model",), torch=True, device=True),
+    "evaluate_ood": Stage("flowmo.ood:evaluate_ood", "every model's open-loop error on one split outside the "
+                          "training distribution, and FlowMo-WM's context ablation there",
+                          ("seed", "render", "windows", "models", "train", "eval", "ood.splits.{ood}"), ("ood",),
+                          torch=True, device=True),
+    "summarize_ood": Stage("flowmo.ood:summarize_ood", "the splits outside the training distribution against the "
+                           "test split, and pos@60 by the windows' flow speed and gradient",
+                           ("seed", "windows", "eval", "ood")),
     "gather_prediction": Stage("flowmo.evaluate:gather_prediction", "all models' prediction CSVs in one"),
     "ablation": Stage("flowmo.evaluate:ablation", "FlowMo-WM with inferred, zero and shuffled context",
                       EVALUATION, fixed=(("model", "flowmo"),), torch=True, device=True),
@@ -118,6 +130,9 @@ def identities(stage: str, given: dict) -> dict:
             value = 0 if value is None else value
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise StageError(f"{stage}: train_seed {value!r} is not a non-negative integer")
+        elif IDENTITIES[key] is str:
+            if not isinstance(value, str) or not OOD_NAME.fullmatch(value):
+                raise StageError(f"{stage}: {key} {value!r} is not a split name of ood.splits")
         elif value not in IDENTITIES[key]:
             raise StageError(f"{stage}: {key} {value!r} is not one of {IDENTITIES[key]}")
         ids[key] = value
@@ -144,10 +159,14 @@ def job_config(cfg: dict, stage: str, **given) -> dict:
     for path in st.sections:
         keys = path.format(**ids).split(".")
         node, dst = cfg, out
-        for k in keys[:-1]:
-            node = node[k]
-            dst = dst.setdefault(k, {})
-        dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else node[keys[-1]]
+        try:
+            for k in keys[:-1]:
+                node = node[k]
+                dst = dst.setdefault(k, {})
+            dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else node[keys[-1]]
+        except KeyError:
+            raise StageError(f"{stage}: the config has no {'.'.join(keys)} (for its job "
+                             f"{', '.join(f'{k} {v}' for k, v in ids.items())})") from None
     for path in RUN_KEYS:
         *parents, last = path.split(".")
         node = out

@@ -39,8 +39,13 @@ _gpus = getattr(_gpus, "value", _gpus)  # Snakemake 9 holds a Resource, earlier 
 os.environ.setdefault(REQUIRE_CUDA_VARIABLE, "1" if isinstance(_gpus, (int, float)) and _gpus > 0 else "0")
 
 
+# The splits outside the training distribution (ood.splits): each generated and evaluated, never trained on.
+OOD_SPLITS = list(config["ood"]["splits"])
+
+
 wildcard_constraints:
     split="|".join(SPLITS),
+    ood="|".join(OOD_SPLITS),
     model="|".join(MODELS),
     method="|".join(METHODS + DIAGNOSTICS),
     boat="|".join(BOATS),

@@ -1,5 +1,6 @@
 # Prediction evaluation, context ablation and frozen probes
-# (paper: Training and Evaluation; Results: prediction, ablations, representation analysis).
+# (paper: Training and Evaluation; Results: prediction, ablations, representation analysis), and the same models on
+# flows outside the training distribution (paper: Discussion).
 
 
 rule evaluate:
@@ -92,3 +93,64 @@ rule probes:
         models=in_args(PROBE_MODELS),
     shell:
         "flowmo probes {params.models} --in data={input.data} --out table={output} --threads {threads} " "> {log} 2>&1"
+
+
+# Seed 0's models on each split outside the training distribution (ood.splits), and those splits against the test
+# split (flowmo.ood).
+rule evaluate_ood:
+    input:
+        **MODEL_FILES,
+        data="results/data/ood/{ood}",
+    output:
+        prediction="results/eval/ood/{ood}/prediction.csv",
+        errors="results/eval/ood/{ood}/errors.npz",
+    log:
+        "results/logs/evaluate_ood/{ood}.log",
+    benchmark:
+        "results/benchmarks/evaluate_ood/{ood}.tsv"
+    conda:
+        CONDA_ENV
+    threads: 2
+    resources:
+        gpu=1,
+    params:
+        cfg=job("evaluate_ood"),
+        models=in_args(MODEL_FILES),
+    shell:
+        "flowmo evaluate-ood --ood {wildcards.ood} {params.models} --in data={input.data} "
+        "--out prediction={output.prediction} --out errors={output.errors} --threads {threads} > {log} 2>&1"
+
+
+OOD_INPUTS = {
+    **{m: f"results/eval/errors/{m}.npz" for m in MODELS},
+    "ablation_errors": "results/eval/errors/ablation.npz",
+    "test_data": "results/data/test",
+    **{f"data_{n}": f"results/data/ood/{n}" for n in OOD_SPLITS},
+    **{f"errors_{n}": f"results/eval/ood/{n}/errors.npz" for n in OOD_SPLITS},
+}
+
+
+rule summarize_ood:
+    input:
+        **OOD_INPUTS,
+    output:
+        summary="results/eval/ood_summary.csv",
+        bins="results/eval/ood_bins.csv",
+    log:
+        "results/logs/summarize_ood.log",
+    benchmark:
+        "results/benchmarks/summarize_ood.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=job("summarize_ood"),
+        ins=in_args(OOD_INPUTS),
+    shell:
+        "flowmo summarize-ood {params.ins} --out summary={output.summary} --out bins={output.bins} > {log} 2>&1"
+
+
+# Only the evaluation outside the training distribution and what it needs (config/holdout.yaml's target).
+rule ood:
+    input:
+        "results/eval/ood_summary.csv",
+        expand("figures/ood_strength.{ext}", ext=("pdf", "png")),

@@ -45,6 +45,7 @@ CLAIM_INPUTS = {
     "probes": "results/eval/probes.csv",
     "flow_strength": "results/plan/flow_strength.csv",
     "ceiling_episodes": "results/plan/ceiling_episodes.csv",
+    "ood_summary": "results/eval/ood_summary.csv",
     "params": "results/tables/params.csv",
     "train_data": "results/data/train",
     "test_data": "results/data/test",

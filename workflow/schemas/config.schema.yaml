@@ -56,7 +56,7 @@ $defs:
 
 type: object
 additionalProperties: false
-required: [seed, sim, data, render, windows, models, train, eval, plan]
+required: [seed, sim, data, render, windows, models, train, eval, ood, plan]
 properties:
   seed:
     description: master seed of every generator
@@ -340,6 +340,35 @@ properties:
         items: {type: number}
         minItems: 3
         maxItems: 3
+  ood:
+    description: "flows outside the training distribution: extra test splits, generated like the test split and
+      evaluated (never trained on), each changing one thing against sim.flows or data.flow_families (PROTOCOL 23)"
+    type: object
+    additionalProperties: false
+    required: [splits]
+    properties:
+      splits:
+        description: "{name: split}; a name is results/data/ood/<name> and results/eval/ood/<name>"
+        type: object
+        propertyNames: {pattern: "^[a-z][a-z0-9_]*$", not: {enum: [train, test]}}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [episodes, windows, families, flows]
+          properties:
+            episodes: {type: integer, minimum: 2, description: "episodes generated (boats, modes, steps as data)"}
+            windows: {type: integer, minimum: 4, description: "evaluation windows drawn from them"}
+            families:
+              description: "the split's flow families, equally weighted"
+              type: array
+              items: {enum: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear,
+                             turbulent_patch, random_fourier]}
+              minItems: 1
+              uniqueItems: true
+            flows:
+              description: "ranges merged over sim.flows: each an existing [low, high] of sim.flows, lying outside
+                it (flowmo.config); empty where the split's families are what training lacks"
+              type: object
   plan:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object

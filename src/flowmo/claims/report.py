@@ -19,6 +19,7 @@ from flowmo.claims.verdicts import (
 )
 from flowmo.io import atomic_write_text, write_csv
 from flowmo.names import BOATS, LABELS, PAPER_METHODS, PAPER_MODELS
+from flowmo.ood import read_summary as read_ood_summary
 from flowmo.stats import Boot
 
 
@@ -59,11 +60,12 @@ def seeds_sentence(seeds: list[int]) -> str:
 
 
 def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
-                 flow_strength, ceiling_episodes=None, **runs) -> str:
+                 flow_strength, ceiling_episodes=None, ood_summary=None, **runs) -> str:
     """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
     summary lines. ``ceiling_episodes``: the planner's ceiling's episodes (its claim is inconclusive without
-    them). ``runs``: the per-window error files of every model and training seed, and every other seed's
-    ablation errors and planning episodes (``seed_sources``)."""
+    them). ``ood_summary``: the evaluation outside the training distribution (``flowmo.ood``), reported in its
+    own section, not judged. ``runs``: the per-window error files of every model and training seed, and every
+    other seed's ablation errors and planning episodes (``seed_sources``)."""
     errors, replicates = seed_sources(runs)
     ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
                   replicates, ceiling_episodes)
@@ -109,6 +111,8 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
                 out.append(f"| {c.text} | {eff} | {j['magnitude']} | {vals} | {c.statistic} | `{c.source}` |")
             out.append("")
     out += figure_cells(ev)
+    if ood_summary is not None:
+        out += ood_rows(read_ood_summary(ood_summary))
     atomic_write_text(md, "\n".join(out))
     return "\n".join(lines)
 
@@ -139,3 +143,41 @@ def figure_cells(ev: Evidence) -> list[str]:
                 out.append(f"| {LABELS[m]} | " + " | ".join(cell(s[group == v]) for v in levels) + " |")
             out.append("")
     return out
+
+
+def ood_rows(rows: list[dict]) -> list[str]:
+    """The evaluation outside the training distribution (``flowmo.ood.summarize_ood``) as the claims report's
+    last section, reported, not judged: the Discussion hedges ("the inferred context may extrapolate
+    poorly"), so no verdict is given. Per split: FlowMo-WM's pos@60, its margin over the closest comparison
+    model and the context's benefit (zero minus inferred context), beside the test split's windows of the same
+    families; then every model's pos@1, pos@20 and pos@60."""
+    def val(split, lab, stat):
+        got = [r for r in rows if r["split"] == split and r["label"] == lab and r["statistic"] == stat]
+        return (f"{float(got[0]['mean']):.3f} [{float(got[0]['lo']):.3f}, {float(got[0]['hi']):.3f}]"
+                if got else "")
+
+    splits = [s for s in dict.fromkeys(r["split"] for r in rows) if s != "test" and not s.startswith("test:")]
+    out = ["## Flows outside the training distribution (reported, not judged: the Discussion says \"may\")", "",
+           "Each split of `ood.splits` is generated like the test split and evaluated, never trained on "
+           "(`results/eval/ood_summary.csv`, `figures/ood_strength.png`, paper/PROTOCOL.md section 23). "
+           "Position error [m] with 95 % bootstrap intervals over each split's episodes, paired across models; "
+           "*in distribution*: the test split's windows of the same flow families (the whole test split for a "
+           "family held out of training). Margin: the closest "
+           "comparison model's pos@60 minus FlowMo-WM's; context benefit: pos@60 with zero context minus with "
+           "the inferred one (both positive where FlowMo-WM leads).", "",
+           "| split | windows' flow speed, gradient (in -> out) | FlowMo-WM pos@60 (in -> out) | margin over the "
+           "closest (in -> out) | context benefit (in -> out) |", "|---|---|---|---|---|"]
+    present = {r["split"] for r in rows}
+    for s in splits:  # a split of families training lacks has no such windows: the whole test split instead
+        ref = f"test:{s}" if f"test:{s}" in present else "test"
+        flow = (f"{val(ref, 'windows', 'flow_speed')} m/s, {val(ref, 'windows', 'flow_gradient')} 1/s -> "
+                f"{val(s, 'windows', 'flow_speed')} m/s, {val(s, 'windows', 'flow_gradient')} 1/s")
+        out.append(f"| {s} (in: {ref}) | {flow} | " + " | ".join(f"{val(ref, lab, 'pos@60')} -> {val(s, lab, 'pos@60')}"
+                                                    for lab in ("flowmo", "margin", "context_benefit")) + " |")
+    out += ["", "| split | model | pos@1 | pos@20 | pos@60 |", "|---|---|---|---|---|"]
+    for split in ["test", *(x for s in splits for x in (f"test:{s}", s) if x in present)]:
+        for m in PAPER_MODELS:
+            if any(r["split"] == split and r["label"] == m for r in rows):
+                out.append(f"| {split} | {LABELS[m]} | " + " | ".join(val(split, m, f"pos@{h}") for h in (1, 20, 60))
+                           + " |")
+    return [*out, ""]

@@ -62,6 +62,15 @@ FIGURES = {
         "(dotted: perfect prediction). It backs the claims check's row for the "
         "Discussion's \"when the ambient flow magnitude exceeds the vehicle's effective control authority, "
         "planning can fail\"."),
+    "ood_strength": Output(
+        "supplementary figure: every model's pos@60 in and out of the training distribution",
+        {"bins": "results/eval/ood_bins.csv"},
+        "Supplementary figure (the paper has none like it): every model's position error at h = 60 against the "
+        "mean flow speed (left) and the mean spatial flow gradient (right) at the boat's true positions over the "
+        "window's horizon, the test split solid and each split outside the training distribution (ood.splits: "
+        "faster flows, sharper flows) continuing it, with 95 % bootstrap intervals over episodes "
+        "(``results/eval/ood_bins.csv``). It backs the claims report's reported rows for the Discussion's \"the "
+        "inferred context may extrapolate poorly\" (``paper/PROTOCOL.md`` section 23)."),
     "qualitative_rollouts": Output(
         "qualitative rollouts figure", "row_inputs",
         "Representative FlowMo-WM planning executions: one row per task, each with its own flow family; first, "

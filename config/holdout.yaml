@@ -1,0 +1,30 @@
+# Held-out flow family overlay: the models train without one flow family and are evaluated on that family
+# alone, beside the splits of ood.splits (paper: Discussion, "when the ... family is outside the training
+# distribution, the inferred context may extrapolate poorly"; paper/PROTOCOL.md, section 23).
+#   snakemake --cores 2 ood --configfile config/holdout.yaml
+# Run it in a checkout of its own (or with --directory elsewhere): its training split lacks the family, so its
+# datasets and models are not the default run's, and it would replace them under results/. Not part of `all`.
+# About 45 min on a 2-core laptop (the four trainings: 42 min in the default run of 2026-12-23, 2-core AMD EPYC
+# at 2.45 GHz), then the evaluation outside the training distribution.
+#
+# The family held out: vortex, the one family whose flow is a single rotating core. Its nearest relatives in
+# training (turbulent_patch's small eddies, double_gyre's cells) share rotation but not its scale or its
+# one-centre structure, so it asks whether the inferred context extrapolates to a flow shape, not only to a
+# range. Held out of data.flow_families, it is absent from the training and the test split alike.
+
+data:
+  flow_families:
+    vortex: 0
+
+ood:
+  splits:
+    held_out:                    # the held-out family alone, at the training ranges
+      episodes: 240
+      windows: 2048
+      families: [vortex]
+      flows: {}
+    stronger:                    # the families of training only, so that each split changes one thing
+      families: [uniform, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
+                 random_fourier]
+    sharper:
+      families: [source_sink, source_sink_pair, gradient, shear, turbulent_patch, random_fourier]
