@@ -192,8 +192,8 @@ def test_the_summary_gives_the_planted_margin_and_context_benefit_and_the_figure
 
         w = ood_windows(load_dataset(data), cfg, name)
         arr, zero_o = _planted_errors(None, len(w), w[:, 0], 0.3, -0.05, H, rng)
-        arr.update({f"{label('flowmo', c)}/position": zero_o if c == "zero" else arr["flowmo/position"]
-                    for c in ABLATED})
+        arr.update({f"{label('flowmo', c)}/{k}": zero_o if c == "zero" else arr["flowmo/position"]
+                    for c in ABLATED for k in ("position", "heading")})
         arr.update(window_flow(load_dataset(data), w, H))
         arr["flow_family"] = load_dataset(data)["flow_family"][w[:, 0]].astype(np.int64)
         atomic_write_bytes(tmp_path / f"{name}.npz", npz_bytes(arr))

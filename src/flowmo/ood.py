@@ -119,35 +119,22 @@ def evaluate_ood(cfg: dict, ood: str, data, prediction, errors, log=print, **mod
     return Path(prediction)
 
 
-def _load(path, labels) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path) as z:
-            arrays = {k: z[k] for k in z.files}
-    except Exception as e:  # a damaged zip raises several types
-        raise OODError(f"{path}: unreadable per-window errors ({type(e).__name__}: {e})") from None
-    want = ["episode", *(f"{x}/position" for x in labels)]
-    missing = [k for k in want if k not in arrays]
-    if missing:
-        raise OODError(f"{path}: per-window errors lack {missing}")
-    return arrays
-
-
 def split_errors(cfg: dict, test_data, test_errors: dict, ablation_errors, ood_inputs: dict) -> dict:
     """{split: {"position": {label: (N, H)}, "episode", "flow_family", covariates}} for the test split and every
     OOD split. ``test_errors``: {model: errors file of its test evaluation}; ``ood_inputs``: {name: (data,
     errors)}."""
-    from flowmo.evaluate import eval_windows
+    from flowmo.evaluate import eval_windows, read_errors
 
     ds = load_dataset(test_data, expect={"split": "test"})
     windows = eval_windows(ds, cfg)
-    pos = {m: _load(test_errors[m], [m])[f"{m}/position"] for m in MODELS}
-    abl = _load(ablation_errors, ("inferred", *ABLATED))
+    pos = {m: read_errors(test_errors[m], [m])[f"{m}/position"] for m in MODELS}
+    abl = read_errors(ablation_errors, ("inferred", *ABLATED))
     pos.update({label("flowmo", c): abl[f"{c}/position"] for c in ABLATED})
     out = {"test": {"position": pos, "episode": windows[:, 0], "flow_family": ds["flow_family"][windows[:, 0]],
                     **window_flow(ds, windows, int(cfg["windows"]["horizon"]))}}
     for name, (data, errors) in ood_inputs.items():
         labels = [*MODELS, *(label("flowmo", c) for c in ABLATED)]
-        z = _load(errors, labels)
+        z = read_errors(errors, labels)
         n_episodes = load_dataset(data, expect={"split": OOD + name}).n_episodes
         if len(z["episode"]) and not 0 <= z["episode"].min() <= z["episode"].max() < n_episodes:
             raise OODError(f"{errors}: episodes outside its split's {n_episodes} ({data}): not that split's errors")
