@@ -181,6 +181,9 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
   flows: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
           random_fourier]
   device: auto                   # learned cells: auto (cuda if available), cpu or cuda
+  group_flows: true              # learned cells: one job per (method, boat, task) plans its ten families'
+                                 # cells together (true; 1.6x faster, the same bytes) or one job per cell
+                                 # (false; PROTOCOL 21)
   los:                           # the LOS controllers' details the paper does not state, the same for every
                                  # LOS controller of a boat (flowmo.plan.los.LOSSettings; PROTOCOL 15)
     cruise: {twin: 0.8, triangle: 0.8}       # surge command held far from the goal

@@ -4,8 +4,9 @@
 #   snakemake --cores 2 ood --configfile config/holdout.yaml
 # Run it in a checkout of its own (or with --directory elsewhere): its training split lacks the family, so its
 # datasets and models are not the default run's, and it would replace them under results/. Not part of `all`.
-# About 45 min on a 2-core laptop (the four trainings: 42 min in the default run of 2026-12-23, 2-core AMD EPYC
-# at 2.45 GHz), then the evaluation outside the training distribution.
+# About 50 min on a 2-core AMD EPYC at 2.45 GHz (AVX2; its four trainings took 42 min in the default run of
+# 2026-12-23), then the evaluation outside the training distribution; 13 min 53 s in all on a 2-core AMD EPYC
+# (Zen 5, 2.6 GHz, AVX-512) on 2026-12-24 (docs/results.md).
 #
 # The family held out: vortex, the one family whose flow is a single rotating core. Its nearest relatives in
 # training (turbulent_patch's small eddies, double_gyre's cells) share rotation but not its scale or its

@@ -32,6 +32,7 @@ ood:                             # the test split's sizes
     sharper: {episodes: 480, windows: 16384}
 
 plan:
+  group_flows: false             # one job per learned cell, as the paper's grid (PROTOCOL 21)
   episodes: 50                   # 8 methods x 2 boats x 4 tasks x 10 families = 640 cells x 50 episodes
   ceiling:
     episodes: 10                 # the ceiling's first 10 episodes of each cell: 400 of 2,000 per boat (PROTOCOL 16)

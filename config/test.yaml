@@ -32,6 +32,7 @@ ood:                             # each flows-outside-training split, tiny
 plan:                            # 8 methods x 2 boats x 1 task x 2 families = 32 cells of 1 episode
   episodes: 1
   tasks: [reach]
+  group_flows: false             # one job per learned cell, which the suite compares grouping with
   flows: [none, uniform]
   planner:
     candidates: 8

@@ -179,9 +179,9 @@ GPU_PROFILE = REPO_ROOT / "profiles" / "gpu"
 def rule_threads(rule: str) -> int:
     """The ``threads:`` of ``rule`` in the workflow's rule files."""
     for smk in (REPO_ROOT / "workflow" / "rules").glob("*.smk"):
-        m = re.search(rf"^rule {rule}:\n(?:(?!^rule ).*\n)*?    threads: (\d+)$", smk.read_text(), re.M)
+        m = re.search(rf"^( *)rule {rule}:\n(?:(?!^ *rule ).*\n)*?\1    threads: (\d+)$", smk.read_text(), re.M)
         if m:
-            return int(m.group(1))
+            return int(m.group(2))
     raise AssertionError(f"rule {rule} has no threads: in workflow/rules")
 
 

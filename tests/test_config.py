@@ -91,8 +91,8 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
     changed = {name for name, st in STAGES.items()
                if job_config(cfg, name, **{k: ids[k] for k in st.ids})
                != job_config(other, name, **{k: ids[k] for k in st.ids})}
-    assert changed == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned", "paper_numbers",
-                       "claims"}
+    assert changed == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned",
+                       "plan_cells_learned", "paper_numbers", "claims"}
     for bad in ("large", 0, -1):
         wrong = copy.deepcopy(cfg)
         wrong["render"]["hull_scale"] = bad

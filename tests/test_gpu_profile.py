@@ -38,7 +38,8 @@ def dry_run_jobs(text: str) -> list[tuple[str, dict]]:
 
 
 def test_the_gpu_rules_are_the_stages_that_run_torch_on_the_device():
-    assert GPU_RULES == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned"}
+    assert GPU_RULES == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned",
+                         "plan_cells_learned"}
     assert all(STAGES[name].torch for name in GPU_RULES)
     # the stages that use torch on the CPU only (data rendering, parameter counts, the architecture figure)
     assert {"generate_dataset", "count_params", "fig_architecture"} <= {n for n, s in STAGES.items() if s.torch}
@@ -60,9 +61,10 @@ def test_the_paper_profiles_dry_run_puts_one_gpu_on_exactly_the_torch_rules(tmp_
         else:
             assert "gpu" not in res, f"{rule} takes a GPU it does not use: {res}"
     # the paper's grid: four trainings and evaluations, one ablation and probe job, one evaluation of each split
-    # outside the training distribution, 4 x 2 x 4 x 10 learned cells
-    assert {r: counts.get(r) for r in sorted(GPU_RULES)} == {
-        "ablation": 1, "evaluate": 4, "evaluate_ood": 2, "plan_cell_learned": 320, "probes": 1, "train": 4}
+    # outside the training distribution, 4 x 2 x 4 x 10 learned cells, one job each (plan.group_flows: false)
+    assert {r: counts.get(r, 0) for r in sorted(GPU_RULES)} == {
+        "ablation": 1, "evaluate": 4, "evaluate_ood": 2, "plan_cell_learned": 320, "plan_cells_learned": 0,
+        "probes": 1, "train": 4}
     assert counts["plan_cell_los"] == 320
 
 

@@ -8,6 +8,8 @@ import pytest
 from conftest import profile
 
 from flowmo.config import default_config
+from flowmo.names import MODELS
+from flowmo.sim import BOATS
 
 # ---- cells of the planning grid ---------------------------------------------------------------------------
 
@@ -86,6 +88,30 @@ def test_learned_cell_end_to_end_is_byte_identical(tiny_models, tmp_path):
     n = res["steps"]
     assert all(np.isfinite(tr["poses"][i, : n[i] + 1]).all() and np.isnan(tr["poses"][i, n[i] + 1:]).all()
                for i in range(2))
+
+
+def test_cells_planned_together_equal_the_per_cell_jobs(tiny_models, tmp_path):
+    """One job planning a learned method's cells of every family together (plan.group_flows) gives each cell the
+    success of the workflow's own per-cell job, and where the batched products' float order leaves a trajectory
+    unchanged, the same bytes; it writes every cell's files."""
+    from flowmo.plan.cell import load_trajectories, write_learned_cells
+
+    cfg, data, root = tiny_models
+    flows = cfg["plan"]["flows"]
+    for method in MODELS:
+        for boat in BOATS:
+            task = cfg["plan"]["tasks"][0]
+            out = tmp_path / method / boat
+            got = write_learned_cells(cfg, method, boat, task, root / f"{method}.pt", out, log=lambda m: None)
+            assert sorted(got) == sorted(flows)
+            for flow in flows:
+                per_cell = root.parent / "plan" / method / boat / task / flow
+                want = load_trajectories(per_cell.with_suffix(".trajectories.npz"))
+                mine = load_trajectories(out / f"{flow}.trajectories.npz")
+                assert np.array_equal(mine["success"], want["success"]), (method, boat, flow)
+                if (out / f"{flow}.trajectories.npz").read_bytes() == per_cell.with_suffix(".trajectories.npz") \
+                        .read_bytes():
+                    assert (out / f"{flow}.csv").read_bytes() == per_cell.with_suffix(".csv").read_bytes()
 
 
 def test_a_ceiling_cell_is_the_shared_planner_over_the_true_simulator_on_the_cells_first_episodes(tmp_path):

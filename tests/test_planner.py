@@ -52,6 +52,50 @@ def test_carried_elites_keep_a_rounds_best_sequence():
         planner.shift(2)
 
 
+def test_cells_planned_together_draw_what_each_cell_draws_alone():
+    """A planner over several cells' episodes, each block of episodes with its own cell's generator, makes each
+    cell's draws and plans as that cell's own planner does (the toy model treats each episode alone); blocks
+    that do not cover the episodes are refused."""
+    from flowmo.plan.planner import CEMPlanner
+    from flowmo.sim import WORKSPACE
+
+    def predict(cand):
+        pos = 5.0 + 0.2 * np.cumsum(cand[..., :2], axis=2)
+        return np.concatenate([np.concatenate([np.full(cand.shape[:2] + (1, 2), 5.0), pos], axis=2) / WORKSPACE,
+                               np.zeros(cand.shape[:2] + (cand.shape[2] + 1, 2))], axis=-1)
+
+    settings = planner_settings_with(candidates=16, horizon=10, iterations=3, elites=4, carry_elites=2)
+    goals = np.array([[[8.0, 8.0]], [[2.0, 7.0]], [[6.0, 1.0]]])
+    idx, n_goals, twin = np.zeros(3, int), np.ones(3, int), np.array([True, False, False])
+    alone = [CEMPlanner(settings, twin[:1], rng_for(5, "cell", "a")),
+             CEMPlanner(settings, twin[1:], rng_for(5, "cell", "b"))]
+    together = CEMPlanner(settings, twin, [(rng_for(5, "cell", "a"), 1), (rng_for(5, "cell", "b"), 2)])
+    for _ in range(3):
+        got = together.plan(predict, goals, idx, n_goals)
+        want = np.concatenate([alone[0].plan(predict, goals[:1], idx[:1], n_goals[:1]),
+                               alone[1].plan(predict, goals[1:], idx[1:], n_goals[1:])])
+        np.testing.assert_array_equal(got, want)
+        for p in (together, *alone):
+            p.shift(2)
+    assert np.all(got[0, :, 2] == 0.0) and np.any(got[1:, :, 2] != 0.0), "the twin's block keeps its third command at 0"
+    # planning the running episodes only: theirs as before, a stopped one's mean kept, no draw changed
+    def rows_predict(cand, rows=None):
+        assert rows is None or len(rows) == len(cand)
+        return predict(cand)
+
+    whole = CEMPlanner(settings, twin, rng_for(6, "cell"))
+    part = CEMPlanner(settings, twin, rng_for(6, "cell"))
+    live = np.array([True, False, True])
+    first = part.plan(rows_predict, goals, idx, n_goals).copy()
+    whole.plan(rows_predict, goals, idx, n_goals)
+    got, want = part.plan(rows_predict, goals, idx, n_goals, live), whole.plan(rows_predict, goals, idx, n_goals)
+    np.testing.assert_array_equal(got[live], want[live])
+    np.testing.assert_array_equal(got[1], first[1])
+    assert not np.array_equal(want[1], first[1])
+    with pytest.raises(ValueError, match="cover 2 episodes, not its 3"):
+        CEMPlanner(settings, twin, [(rng_for(5, "cell", "a"), 1), (rng_for(5, "cell", "b"), 1)])
+
+
 #: Successes of the shared planner with the true simulator as its model at the default profile's budget
 #: (32 x 45 x 3, coloured noise, replanning every 10 steps) on ``floor_episodes(boat, 1)`` (12 episodes),
 #: pinned a little below what it reaches (measured: twin 10 of 12, square 1 of 3; triangle 12 of 12; with the
@@ -106,6 +150,11 @@ def test_model_predictor_keeps_embeddings_and_matches_window_encoding(name, tiny
         exact, _ = copy.deepcopy(model).double()(wide["frames"], wide["index"], wide["hist_actions"],
                                                  wide["fut_actions"])
     assert_order_close(pred(fut)[0, 0], ref[0], exact[0], f"{name}: the predictor's poses")
+    # asked for some episodes' rows only (the running ones), it predicts what it predicts for them in the batch
+    two = ModelPredictor(model, [boat, boat], cfg["render"]["size"], hull_scale=hull)
+    two.observe(np.stack([ds["states"][ep, t], ds["states"][ep, t - 10]]))
+    cand = np.concatenate([fut, fut[..., ::-1, :]])
+    np.testing.assert_allclose(two(cand[1:], rows=np.array([1])), two(cand)[1:], rtol=1e-4, atol=1e-5)
     # one closed-loop planning episode end to end on the learned model
     rng = rng_for(1, "learned", name)
     inst = [sample_task("reach", rng)]

@@ -157,9 +157,9 @@ def test_the_cluster_and_gpu_profiles_name_only_the_workflows_rules():
     import re
 
     rules = {name for smk in (REPO_ROOT / "workflow").rglob("*.smk") for name in
-             re.findall(r"^rule (\w+):", smk.read_text(), re.M)}
+             re.findall(r"^ *rule (\w+):", smk.read_text(), re.M)}
     rules |= set(re.findall(r"^rule (\w+):", (REPO_ROOT / "workflow" / "Snakefile").read_text(), re.M))
-    assert {"figure", "table", "table_of_csv", "train", "plan_cell_learned"} <= rules
+    assert {"figure", "table", "table_of_csv", "train", "plan_cell_learned", "plan_cells_learned"} <= rules
     for name in ("slurm", "gpu"):
         prof = yaml.safe_load((REPO_ROOT / "profiles" / name / "config.yaml").read_text())
         for key in ("groups", "set-threads", "set-resources"):

@@ -144,8 +144,9 @@ def test_bf16_precision_trains_close_to_fp32_and_a_bad_precision_is_refused(cfg,
     for precision in ("fp32", "bf16"):
         run("lewm", cfg, data_dir, tmp_path / precision, steps=4, log_every=2, checkpoint_every=2,
             precision=precision)
-    first32, first16 = (losses(tmp_path / p / "lewm.csv")[0][1] for p in ("fp32", "bf16"))
-    assert first16 != first32, "bf16 autocast changes the arithmetic"
+    rows32, rows16 = (losses(tmp_path / p / "lewm.csv") for p in ("fp32", "bf16"))
+    assert rows16 != rows32, "bf16 autocast changes the arithmetic (in some logged loss or term, at the log's digits)"
+    first32, first16 = rows32[0][1], rows16[0][1]
     assert first16 == pytest.approx(first32, rel=0.05), "but not the loss beyond bf16's precision"
     with pytest.raises(TrainingError, match="train.precision must be one of"):
         run("lewm", cfg, data_dir, tmp_path / "bad", steps=2, precision="fp8")

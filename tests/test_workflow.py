@@ -124,6 +124,12 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     wider.write_text(base.replace("flows: [none, uniform]", "flows: [none, uniform, shear]"))
     got = planned(workdir, wider)
     assert got["plan_cell_learned"] == got["plan_cell_los"] == 8, "widening the grid adds its new cells, reruns none"
+    grouped = tmp_path / "grouped.yaml"
+    grouped.write_text(base.replace("group_flows: false", "group_flows: true"))
+    got = planned(workdir, grouped)
+    assert "plan_cell_learned" not in got and "plan_cell_los" not in got, "grouping touches the learned cells only"
+    assert got["plan_cells_learned"] == len(MODELS) * 2 * len(cfg["plan"]["tasks"]), \
+        "one job per learned method, boat and task, for all its families"
     seed = tmp_path / "seed.yaml"
     seed.write_text(base + "\nseed: 7\n")
     assert {"generate_dataset", "train", "plan_cell_los"} <= set(planned(workdir, seed))

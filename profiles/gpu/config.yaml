@@ -43,3 +43,4 @@ set-threads:
   ablation: 4
   probes: 4                      # the ridge fits run on the CPU
   plan_cell_learned: 1
+  plan_cells_learned: 1           # the same cells, planned together (plan.group_flows: true)

@@ -45,6 +45,9 @@ set-resources:
   plan_cell_learned:             # one learned cell of 50 episodes on a GPU (about 1-2 min each, estimated)
     runtime: 30
     mem_mb: 8000
+  plan_cells_learned:            # plan.group_flows: true, a method's ten cells of one boat and task together
+    runtime: 120
+    mem_mb: 8000
   plan_cell_los:                 # a LOS cell: numpy only, seconds
     runtime: 5
     mem_mb: 1000

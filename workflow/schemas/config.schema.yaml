@@ -373,7 +373,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, device, los, planner, overrides, ceiling]
+    required: [episodes, tasks, flows, group_flows, device, los, planner, overrides, ceiling]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -390,6 +390,10 @@ properties:
         minItems: 1
         uniqueItems: true
       device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available)"}
+      group_flows:
+        type: boolean
+        description: "true: one learned job per (method, boat, task) plans the cells of every family of plan.flows
+          together, in lock-step, and writes each cell's files; false: one job per cell (PROTOCOL 21)"
       ceiling:
         description: "the planner's ceiling, a diagnostic of the grid (not one of the paper's methods): the shared
           planner (plan.planner) over the true simulator on the grid's own paired episodes (PROTOCOL 16)"

@@ -85,12 +85,13 @@ def planner_settings(planner: dict) -> tuple[PlannerSettings, int]:
 def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file=None, log=print) -> dict:
     """Run the cell's episodes under ``method`` (its trained ``model_file`` for learned methods)."""
     check_cell(method, boat, task, flow)
+    if method not in LOS_METHODS + DIAGNOSTICS:
+        return run_learned_cells(cfg, method, boat, task, [flow], model_file, log)[flow]
     cap = cfg["plan"]["ceiling"]["episodes"] if method == "ceiling" else None
     instances, params, flows = cell_episodes(cfg, boat, task, flow, None if cap is None else
                                              min(int(cap), int(cfg["plan"]["episodes"])))
     n = len(instances)
     dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
-    boats = [boat] * n
     if method == "ceiling":
         if model_file is not None:
             raise PlanError("the planner's ceiling plans over the true simulator and takes no model file")
@@ -101,33 +102,67 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file
             f"every {replan_every} steps")
         res = run_oracle_planned(boat, instances, params, flows, settings, replan_every,
                                  rng_for(cfg["seed"], "planner", method, boat, task, flow), dt, substeps)
-    elif method in LOS_METHODS:
+    else:
         if model_file is not None:
             raise PlanError(f"{method} is a LOS controller and takes no model file")
         settings = LOSSettings.from_config(cfg["plan"]["los"])
-        res = run_los(method, boats, params, flows, instances, dt, substeps, settings)
-    else:
-        if model_file is None:
-            raise PlanError(f"{method} is a learned planner and needs its trained model (--in model_file=...)")
-        import torch
-
-        from flowmo.checkpoints import load_model
-        from flowmo.device import resolve_device
-        from flowmo.plan.predictor import ModelPredictor
-
-        device = resolve_device(cfg["plan"]["device"], "plan.device")
-        model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
-        settings, replan_every = planner_settings(cfg["plan"]["planner"])
-        predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"])
-        planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "planner", method, boat,
-                                                                          task, flow))
-        log(f"{method}/{boat}/{task}/{flow}: {n} episodes, planner {settings}, replanning every {replan_every} "
-            f"steps on {device}, {torch.get_num_threads()} torch threads")
-        res = run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every)
+        res = run_los(method, [boat] * n, params, flows, instances, dt, substeps, settings)
     res["instances"] = instances
-    log(f"{method}/{boat}/{task}/{flow}: success {int(res['success'].sum())}/{n}, mean final distance "
-        f"{res['final_distance'].mean():.3f} m, mean steps {res['steps'].mean():.1f}")
+    _log_result(log, method, boat, task, flow, res)
     return res
+
+
+def _log_result(log, method, boat, task, flow, res) -> None:
+    log(f"{method}/{boat}/{task}/{flow}: success {int(res['success'].sum())}/{len(res['success'])}, mean final "
+        f"distance {res['final_distance'].mean():.3f} m, mean steps {res['steps'].mean():.1f}")
+
+
+def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model_file, log=print) -> dict:
+    """The learned ``method``'s cells of (``boat``, ``task``) and each of ``flows``, planned together in
+    lock-step as one batch of episodes; {flow: the cell's results}.
+
+    Each cell keeps its own episodes and its own planner generator (a block of the planner's), so a cell
+    planned with others makes the draws it makes alone; only the float order of the batched products can
+    differ (paper/PROTOCOL.md, section 21). The cells share the task, hence the step limit. Each decision
+    plans the episodes still running only (``run_planned``'s ``live_only``).
+    """
+    for flow in flows:
+        check_cell(method, boat, task, flow)
+    if method in LOS_METHODS + DIAGNOSTICS:
+        raise PlanError(f"{method} is not a learned planner")
+    if model_file is None:
+        raise PlanError(f"{method} is a learned planner and needs its trained model (--in model_file=...)")
+    import torch
+
+    from flowmo.checkpoints import load_model
+    from flowmo.device import resolve_device
+    from flowmo.plan.predictor import ModelPredictor
+
+    cells = [cell_episodes(cfg, boat, task, flow) for flow in flows]
+    instances = [i for c in cells for i in c[0]]
+    params = np.concatenate([c[1] for c in cells])
+    flow_fields = [f for c in cells for f in c[2]]
+    counts = [len(c[0]) for c in cells]
+    n = len(instances)
+    dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
+    boats = [boat] * n
+    device = resolve_device(cfg["plan"]["device"], "plan.device")
+    model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
+    settings, replan_every = planner_settings(cfg["plan"]["planner"])
+    predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"])
+    blocks = [(rng_for(cfg["seed"], "planner", method, boat, task, flow), k) for flow, k in zip(flows, counts)]
+    planner = CEMPlanner(settings, np.full(n, boat == "twin"), blocks)
+    log(f"{method}/{boat}/{task}/{'+'.join(flows)}: {n} episodes ({len(flows)} cell(s) together), planner "
+        f"{settings}, replanning every {replan_every} steps on {device}, {torch.get_num_threads()} torch threads")
+    res = run_planned(predictor, planner, boats, params, flow_fields, instances, dt, substeps, replan_every,
+                      live_only=True)
+    out, start = {}, 0
+    for flow, k, cell in zip(flows, counts, cells):
+        out[flow] = {key: value[start:start + k] for key, value in res.items()}
+        out[flow]["instances"] = cell[0]
+        start += k
+        _log_result(log, method, boat, task, flow, out[flow])
+    return out
 
 
 def cell_rows(method, boat, task, flow, res) -> list[list]:
@@ -155,6 +190,20 @@ def write_cell(cfg, method, boat, task, flow, csv, trajectories, model_file=None
     atomic_write_bytes(trajectories, npz_bytes(trajectory_arrays(res)))
     write_csv(csv, CSV_COLUMNS, cell_rows(method, boat, task, flow, res))
     return res
+
+
+def write_learned_cells(cfg, method, boat, task, model_file, cells, log=print) -> dict:
+    """Plan the learned ``method``'s cells of (``boat``, ``task``) for every family of ``plan.flows`` together
+    (``run_learned_cells``) and write each cell's files as ``write_cell`` would, under the directory ``cells``:
+    ``<flow>.trajectories.npz`` and ``<flow>.csv``, a cell's trajectories before its CSV."""
+    from pathlib import Path
+
+    flows = list(cfg["plan"]["flows"])
+    got = run_learned_cells(cfg, method, boat, task, flows, model_file, log)
+    for flow in flows:
+        atomic_write_bytes(Path(cells) / f"{flow}.trajectories.npz", npz_bytes(trajectory_arrays(got[flow])))
+        write_csv(Path(cells) / f"{flow}.csv", CSV_COLUMNS, cell_rows(method, boat, task, flow, got[flow]))
+    return got
 
 
 def load_trajectories(path) -> dict:

@@ -98,30 +98,54 @@ def route_cost(pos: np.ndarray, goals: np.ndarray, idx: np.ndarray, n_goals: np.
 
 
 class CEMPlanner:
-    """Cross-entropy planning for E episodes at once (numpy, seeded by the caller's generator)."""
+    """Cross-entropy planning for E episodes at once (numpy, seeded by the caller's generators).
 
-    def __init__(self, settings: PlannerSettings, twin: np.ndarray, rng: np.random.Generator):
+    ``rng`` is one generator for all E episodes, or a list of (generator, count) blocks of consecutive
+    episodes (counts summing to E): several cells planned together in lock-step, each block drawing its
+    noise from its own cell's generator exactly as that cell planned alone would, so grouping changes no
+    draw.
+    """
+
+    def __init__(self, settings: PlannerSettings, twin: np.ndarray, rng):
         self.s = settings
         self.twin = np.asarray(twin, dtype=bool)
-        self.rng = rng
         E, Hp = len(self.twin), settings.horizon
+        self.blocks = list(rng) if isinstance(rng, (list, tuple)) else [(rng, E)]
+        if sum(int(c) for _, c in self.blocks) != E:
+            raise ValueError(f"the planner's generator blocks cover {sum(int(c) for _, c in self.blocks)} "
+                             f"episodes, not its {E}")
         self.mean = np.zeros((E, Hp, 3))
 
-    def plan(self, predict, goals, idx, n_goals) -> np.ndarray:
-        """The planned action sequences' means (E, Hp, 3) after refinement; ``predict`` as in the module doc."""
+    def _noise(self, shape: tuple) -> np.ndarray:
+        """Sampling noise (E, ...) of ``shape``: each block's rows from that block's generator."""
+        if len(self.blocks) == 1:
+            return coloured_noise(self.blocks[0][0], shape, self.s.noise_beta)
+        return np.concatenate([coloured_noise(r, (int(c), *shape[1:]), self.s.noise_beta)
+                               for r, c in self.blocks])
+
+    def plan(self, predict, goals, idx, n_goals, live=None) -> np.ndarray:
+        """The planned action sequences' means (E, Hp, 3) after refinement; ``predict`` as in the module doc.
+
+        ``live`` (E,) bool, if given, plans only those episodes (``predict(cand, rows)`` is then asked for
+        their rows alone); the others keep their means. Every episode's noise is still drawn, so which
+        episodes are live changes no live episode's draws.
+        """
         s = self.s
         E, Hp = self.mean.shape[:2]
-        std = np.full((E, Hp, 3), s.init_std)
-        mean = self.mean
+        rows = None if live is None or np.all(live) else np.flatnonzero(live)
+        sel = slice(None) if rows is None else rows
+        mean, twin = self.mean[sel], self.twin[sel]
+        goals, idx, n_goals = goals[sel], idx[sel], n_goals[sel]
+        std = np.full(mean.shape, s.init_std)
         carried = None
         for _ in range(s.iterations):
-            noise = coloured_noise(self.rng, (E, s.candidates, Hp, 3), s.noise_beta)
+            noise = self._noise((E, s.candidates, Hp, 3))[sel]
             cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
             cand[:, 0] = mean  # keep the incumbent
             if carried is not None:  # and the previous round's best
                 cand[:, 1:1 + carried.shape[1]] = carried
-            cand[self.twin, :, :, 2] = 0.0
-            poses = predict(cand)
+            cand[twin, :, :, 2] = 0.0
+            poses = predict(cand) if rows is None else predict(cand, rows)
             pos = poses[:, :, 1:, :2] * WORKSPACE
             cost = route_cost(pos, goals, idx, n_goals)
             cost += s.effort_weight * (cand ** 2).sum(axis=(2, 3))
@@ -130,8 +154,12 @@ class CEMPlanner:
             carried = best[:, : s.carry_elites] if s.carry_elites else None
             mean = best.mean(axis=1)
             std = np.maximum(best.std(axis=1), s.min_std)
-        self.mean = mean
-        return mean
+        if rows is None:
+            self.mean = mean
+        else:
+            self.mean = self.mean.copy()
+            self.mean[rows] = mean
+        return self.mean
 
     def shift(self, steps: int) -> None:
         """Warm start: drop the executed steps, repeat the last planned action."""

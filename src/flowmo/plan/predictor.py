@@ -21,6 +21,12 @@ from flowmo.render import render
 from flowmo.windows import HISTORY
 
 
+def _rows(state, rows):
+    if isinstance(state, tuple):
+        return tuple(_rows(s, rows) for s in state)
+    return state[rows]
+
+
 def _repeat(state, n: int):
     if isinstance(state, tuple):
         return tuple(_repeat(s, n) for s in state)
@@ -58,13 +64,16 @@ class ModelPredictor:
             self.actions = torch.cat([self.actions[:, 1:], a[:, None]], dim=1)
         self._state = None
 
-    def __call__(self, cand: np.ndarray) -> np.ndarray:
+    def __call__(self, cand: np.ndarray, rows=None) -> np.ndarray:
+        """Predicted poses (E, N, Hp + 1, 4) of candidates (E, N, Hp, 3); ``rows``, if given, names the E
+        episodes (of those observed) the candidates are for."""
         E, N, Hp, _ = cand.shape
         with torch.no_grad():
             if self._state is None:
                 self._state = self.model.encode_embeddings(self.emb[:, self.cols], self.actions)
             fut = torch.as_tensor(cand.reshape(E * N, Hp, 3), dtype=self.dtype, device=self.device)
-            state = _repeat(self._state, N)
+            state = self._state if rows is None else _rows(self._state, torch.as_tensor(rows, device=self.device))
+            state = _repeat(state, N)
 
             def part(sl):
                 sub = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]

@@ -69,8 +69,13 @@ def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskI
     return run_episodes(policy, boats, params, flows, instances, dt, substeps)
 
 
-def run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every=1) -> dict:
-    """Episodes driven by the sampling planner over ``predictor`` (replanning every ``replan_every`` steps)."""
+def run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every=1,
+                live_only=False) -> dict:
+    """Episodes driven by the sampling planner over ``predictor`` (replanning every ``replan_every`` steps).
+
+    ``live_only``: each decision plans only the episodes still running (the predictor takes ``rows``); an
+    episode's own draws and plans are the same either way, up to the float order of the batched products.
+    """
     plan = {}
 
     def policy(t, state, tracker, dyn):
@@ -78,7 +83,8 @@ def run_planned(predictor, planner, boats, params, flows, instances, dt, substep
         if k == 0:
             if "mean" in plan:
                 planner.shift(replan_every)
-            plan["mean"] = planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals)
+            live = ~tracker.done if live_only else None
+            plan["mean"] = planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals, live)
         return plan["mean"][:, k]
 
     return run_episodes(policy, boats, params, flows, instances, dt, substeps, observe=predictor.observe)
