@@ -86,7 +86,8 @@ def test_with_one_gpu_snakemake_never_runs_two_gpu_jobs_at_once(quick_workdir):
     its own thread count: two 1-thread trainings, or two 1-thread learned cells, would run side by side
     without the resource. With it, the GPU jobs' intervals in Snakemake's own records never overlap."""
     gpu = [j for j in metadata_jobs(quick_workdir) if j[0] in GPU_RULES]
-    assert {j[0] for j in gpu} == GPU_RULES
+    assert {j[0] for j in gpu} == GPU_RULES - {"plan_cells_learned"}, "every GPU rule but the grouped cells' (the " \
+        "quick profile plans one learned cell a job)"
     assert sum(j[0] == "train" for j in gpu) == 4 and sum(j[0] == "plan_cell_learned" for j in gpu) >= 2
     for (rule_a, _, end_a), (rule_b, start_b, _) in zip(gpu, gpu[1:]):
         assert start_b >= end_a, f"{rule_b} started at {start_b} while {rule_a} ran until {end_a}"
