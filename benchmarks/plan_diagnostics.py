@@ -44,78 +44,61 @@ from flowmo.names import MODELS
 from flowmo.plan.cell import cell_episodes, load_trajectories, planner_settings
 from flowmo.plan.planner import coloured_noise, route_cost
 from flowmo.plan.predictor import ModelPredictor
-from flowmo.plan.tasks import GOAL_RADIUS
+from flowmo.plan.tasks import Tracker
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE, Dynamics, pose_targets
+from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval
 
 HORIZONS = (1, 10, 20)
 DIST_BINS = (0.0, 1.0, 2.0, 4.0, np.inf)
 SPEED_BINS = (0.0, 0.1, 0.3, np.inf)
 
 
-def replay(model, made, boat, tr, replan_every, horizon, dt):
-    """One cell's replay: per decision (episode, t, error (horizon,) [m] NaN past the stop, distance to the
-    active goal, speed, predicted and true route cost where the horizon was executed in full)."""
-    poses, actions, steps = tr["poses"].astype(np.float64), tr["actions"].astype(np.float64), tr["steps"]
-    goals, n_goals = tr["goals"].astype(np.float64), tr["n_goals"]
-    E, T = actions.shape[:2]
-    pred = ModelPredictor(model, [boat] * E, made["image_size"], hull_scale=made["hull_scale"])
-    state = np.zeros((E, 9))
-    state[:, :3] = poses[:, 0]
-    pred.observe(state, None)
-    idx = np.zeros(E, dtype=np.int64)
-    rows = []
-    for t in range(int(steps.max())):
-        live = t < steps
-        if t % replan_every == 0:
-            seq = np.zeros((E, horizon, 3))
-            n = min(horizon, T - t)
-            seq[:, :n] = actions[:, t:t + n]
-            out = pred(seq[:, None])[:, 0]  # (E, horizon + 1, 4)
-            p = out[:, 1:, :2] * WORKSPACE
-            true = np.full((E, horizon, 2), np.nan)
-            true[:, :n] = poses[:, t + 1:t + 1 + n, :2]
-            valid = (t + np.arange(1, horizon + 1))[None] <= steps[:, None]
-            err = np.where(valid, np.linalg.norm(p - true, axis=-1), np.nan)
-            full = valid.all(axis=1)
-            pc = route_cost(p[:, None], goals, idx, n_goals)[:, 0]
-            tc = route_cost(np.nan_to_num(true)[:, None], goals, idx, n_goals)[:, 0]
-            dist = np.linalg.norm(poses[:, t, :2] - goals[np.arange(E), idx], axis=-1)
-            speed = np.linalg.norm(poses[:, t, :2] - poses[:, max(t - 1, 0), :2], axis=-1) / dt
-            for e in np.flatnonzero(live):
-                rows.append((e, t, err[e], dist[e], speed[e], pc[e] if full[e] else np.nan,
-                             tc[e] if full[e] else np.nan))
-        state = state.copy()
-        nxt = poses[:, t + 1]
-        state[:, :3] = np.where(live[:, None], nxt, poses[:, t])  # NaN after the stop: keep the last pose
-        state[:, :3] = np.where(np.isnan(state[:, :3]), poses[np.arange(E), np.minimum(steps, t), :], state[:, :3])
-        pred.observe(state, np.where(live[:, None], actions[:, t], 0.0))
-        d = np.linalg.norm(state[:, :2] - goals[np.arange(E), idx], axis=-1)
-        idx = np.where((d < GOAL_RADIUS) & (idx < n_goals - 1), idx + 1, idx)
-    return rows
+def replay_cell(model, made, cfg, boat, task, flow, tr, rank_every):
+    """One cell's episodes replayed through ``model`` as its planner saw them, each frame encoded once.
 
-
-def ranking(model, made, cfg, boat, task, flow, tr, every):
-    """Per ranked decision (episode, Spearman correlation of model and true candidate costs, regret share)."""
-    settings, _ = planner_settings(cfg["plan"]["planner"])
+    Returns (decisions, ranked): per planner decision of a running episode (episode, error (horizon,) [m]
+    NaN past the stop, distance to the active goal, speed, predicted and true route cost where the horizon
+    was executed in full); per ranked decision (episode, Spearman correlation of the model's and the true
+    candidate costs, regret share). The model sees the recorded poses; the ranking's true rollouts start from
+    the episode re-simulated under its recorded commands (the velocities the file does not keep).
+    """
+    settings, replan_every = planner_settings(cfg["plan"]["planner"])
     K, Hp = settings.candidates, settings.horizon
     dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
     instances, params, flows = cell_episodes(cfg, boat, task, flow)
-    actions, steps = tr["actions"].astype(np.float64), tr["steps"]
-    goals, n_goals = tr["goals"].astype(np.float64), tr["n_goals"]
+    poses, actions, steps = tr["poses"].astype(np.float64), tr["actions"].astype(np.float64), tr["steps"]
     E, T = actions.shape[:2]
+    tracker = Tracker(instances)  # the active goal, as the planner's own tracker advanced it
+    goals, n_goals = tracker.goals, tracker.n_goals
     dyn = Dynamics([boat] * E, params, flows, dt, substeps)
     many = Dynamics([boat] * E * K, np.repeat(params, K, axis=0), [f for f in flows for _ in range(K)], dt, substeps)
-    pred = ModelPredictor(model, [boat] * E, made["image_size"], hull_scale=made["hull_scale"])
-    state = np.zeros((E, 9))
-    state[:, :3] = np.stack([t.start for t in instances])
-    pred.observe(state, None)
     rng = rng_for(cfg["seed"], "diagnostics", "ranking", boat, task, flow)
-    idx = np.zeros(E, dtype=np.int64)
-    rows = []
+    pred = ModelPredictor(model, [boat] * E, made["image_size"], hull_scale=made["hull_scale"])
+    seen = np.zeros((E, 9))
+    seen[:, :3] = poses[:, 0]
+    true = seen.copy()
+    pred.observe(seen, None)
+    decisions, ranked = [], []
     for t in range(int(steps.max())):
-        live = t < steps
-        if t % every == 0 and t + Hp <= T:
+        live, idx = t < steps, tracker.idx
+        if t % replan_every == 0:
+            n = min(Hp, T - t)
+            seq = np.zeros((E, Hp, 3))
+            seq[:, :n] = actions[:, t:t + n]
+            p = pred(seq[:, None])[:, 0, 1:, :2] * WORKSPACE
+            real = np.full((E, Hp, 2), np.nan)
+            real[:, :n] = poses[:, t + 1:t + 1 + n, :2]
+            valid = (t + np.arange(1, Hp + 1))[None] <= steps[:, None]
+            err = np.where(valid, np.linalg.norm(p - real, axis=-1), np.nan)
+            full = valid.all(axis=1)
+            pc = route_cost(p[:, None], goals, idx, n_goals)[:, 0]
+            tc = route_cost(np.nan_to_num(real)[:, None], goals, idx, n_goals)[:, 0]
+            dist = np.linalg.norm(poses[:, t, :2] - goals[np.arange(E), idx], axis=-1)
+            speed = np.linalg.norm(poses[:, t, :2] - poses[:, max(t - 1, 0), :2], axis=-1) / dt
+            decisions += [(e, err[e], dist[e], speed[e], pc[e] if full[e] else np.nan, tc[e] if full[e] else np.nan)
+                          for e in np.flatnonzero(live)]
+        if rank_every and t % rank_every == 0 and t + Hp <= T:
             base = actions[:, t:t + Hp]
             cand = np.clip(base[:, None] + settings.init_std * coloured_noise(rng, (E, K, Hp, 3), settings.noise_beta),
                            -1.0, 1.0)
@@ -124,35 +107,33 @@ def ranking(model, made, cfg, boat, task, flow, tr, every):
                 cand[..., 2] = 0.0
             effort = settings.effort_weight * (cand ** 2).sum(axis=(2, 3))
             model_cost = route_cost(pred(cand)[:, :, 1:, :2] * WORKSPACE, goals, idx, n_goals) + effort
-            true_pos = pose_targets(many.rollout(np.repeat(state, K, axis=0), cand.reshape(E * K, Hp, 3)))
+            true_pos = pose_targets(many.rollout(np.repeat(true, K, axis=0), cand.reshape(E * K, Hp, 3)))
             true_cost = route_cost(true_pos.reshape(E, K, Hp + 1, 4)[:, :, 1:, :2] * WORKSPACE, goals, idx,
                                    n_goals) + effort
             for e in np.flatnonzero(live):
                 rm, rt = np.argsort(np.argsort(model_cost[e])), np.argsort(np.argsort(true_cost[e]))
-                rho = float(np.corrcoef(rm, rt)[0, 1])
                 spread = true_cost[e].max() - true_cost[e].min()
                 regret = (true_cost[e, np.argmin(model_cost[e])] - true_cost[e].min()) / max(spread, 1e-9)
-                rows.append((e, rho, regret))
-        state = np.where(live[:, None], dyn.step(state, actions[:, t]), state)
-        pred.observe(state, np.where(live[:, None], actions[:, t], 0.0))
-        d = np.linalg.norm(state[:, :2] - goals[np.arange(E), idx], axis=-1)
-        idx = np.where((d < GOAL_RADIUS) & (idx < n_goals - 1), idx + 1, idx)
-    return rows
+                ranked.append((e, float(np.corrcoef(rm, rt)[0, 1]), regret))
+        a = np.where(live[:, None], actions[:, t], 0.0)
+        true = np.where(live[:, None], dyn.step(true, a), true)
+        seen = seen.copy()
+        seen[:, :3] = np.where(live[:, None], poses[:, t + 1], seen[:, :3])  # NaN after the stop: the last pose
+        pred.observe(seen, a)
+        tracker.update(seen[:, :2])
+    return decisions, ranked
 
 
-def ci(values, groups, reps=1000, seed=0):
-    """Mean and 95 % bootstrap interval of ``values``, resampling whole ``groups`` (episodes)."""
+def ci(values, groups, seed, reps=1000):
+    """Mean and 95 % bootstrap interval of ``values``, resampling whole ``groups`` (episodes) under the
+    master ``seed``."""
     values, groups = np.asarray(values, float), np.asarray(groups)
     ok = np.isfinite(values)
     values, groups = values[ok], groups[ok]
     if not len(values):
         return np.nan, np.nan, np.nan
-    keys, inv = np.unique(groups, return_inverse=True)
-    sums, counts = np.bincount(inv, values, len(keys)), np.bincount(inv, minlength=len(keys))
-    rng = np.random.default_rng(seed)
-    pick = rng.integers(0, len(keys), (reps, len(keys)))
-    boot = sums[pick].sum(1) / np.maximum(counts[pick].sum(1), 1)
-    return values.mean(), *np.percentile(boot, [2.5, 97.5])
+    draws, inv = episode_resamples(groups, reps, seed, "plan-diagnostics")
+    return (values.mean(), *percentile_interval(boot_episode_mean(values, draws, inv)))
 
 
 def action_stats(a: np.ndarray) -> dict:
@@ -179,8 +160,7 @@ def main():
     torch.set_num_threads(1)
     cfg = load(args.configfile)
     models = args.models or args.results / "models"
-    planner = cfg["plan"]["planner"]
-    replan_every, horizon, dt = int(planner["replan_every"]), int(planner["horizon"]), float(cfg["sim"]["dt"])
+    horizon = int(cfg["plan"]["planner"]["horizon"])
     eval_rows = {}
     pred_csv = args.results / "eval" / "prediction.csv"
     if pred_csv.exists():
@@ -201,28 +181,26 @@ def main():
                     path = args.results / "plan" / method / boat / task / f"{flow}.trajectories.npz"
                     tr = load_trajectories(path)
                     key = f"{boat}/{task}/{flow}"
-                    rows += [(f"{key}/{r[0]}", boat, *r[1:]) for r in
-                             replay(model, made, boat, tr, replan_every, horizon, dt)]
-                    if args.rank_every:
-                        ranked += [(f"{key}/{r[0]}", boat, *r[1:]) for r in
-                                   ranking(model, made, cfg, boat, task, flow, tr, args.rank_every)]
+                    decisions, ranks = replay_cell(model, made, cfg, boat, task, flow, tr, args.rank_every)
+                    rows += [(f"{key}/{r[0]}", boat, *r[1:]) for r in decisions]
+                    ranked += [(f"{key}/{r[0]}", boat, *r[1:]) for r in ranks]
                     for e, n in enumerate(tr["steps"]):
                         if n >= 64:
                             executed.append(tr["actions"][e, :64].astype(np.float64))
         ep = np.array([r[0] for r in rows])
-        err = np.stack([r[3] for r in rows])
-        dist, speed = np.array([r[4] for r in rows]), np.array([r[5] for r in rows])
-        pc, tc = np.array([r[6] for r in rows]), np.array([r[7] for r in rows])
+        err = np.stack([r[2] for r in rows])
+        dist, speed = np.array([r[3] for r in rows]), np.array([r[4] for r in rows])
+        pc, tc = np.array([r[5] for r in rows]), np.array([r[6] for r in rows])
         line = {"method": method, "decisions": len(rows)}
         for h in (*HORIZONS, horizon):
-            m, lo, hi = ci(err[:, h - 1], ep)
+            m, lo, hi = ci(err[:, h - 1], ep, cfg["seed"])
             line[f"pos@{h}"] = round(float(m), 3)
             line[f"pos@{h}_ci"] = f"[{lo:.3f}, {hi:.3f}]"
         line.update(eval_rows.get(method, {}))
         for name, values, bins in (("dist", dist, DIST_BINS), ("speed", speed, SPEED_BINS)):
             for lo_b, hi_b in zip(bins[:-1], bins[1:]):
                 sel = (values >= lo_b) & (values < hi_b)
-                m, lo, hi = ci(err[sel, 9], ep[sel])
+                m, lo, hi = ci(err[sel, 9], ep[sel], cfg["seed"])
                 line[f"pos@10|{name} {lo_b:g}-{hi_b:g}"] = f"{m:.3f} [{lo:.3f}, {hi:.3f}] n={int(sel.sum())}"
         ok = np.isfinite(pc) & np.isfinite(tc)
         line["cost_corr"] = round(float(np.corrcoef(pc[ok], tc[ok])[0, 1]), 3) if ok.sum() > 2 else np.nan
@@ -231,7 +209,7 @@ def main():
             sel = [r for r in ranked if r[1] == boat]
             if sel:
                 for j, name in ((2, "spearman"), (3, "regret")):
-                    m, lo, hi = ci([r[j] for r in sel], [r[0] for r in sel])
+                    m, lo, hi = ci([r[j] for r in sel], [r[0] for r in sel], cfg["seed"])
                     line[f"{name}|{boat}"] = f"{m:.3f} [{lo:.3f}, {hi:.3f}] n={len(sel)}"
         if executed:
             line.update({f"planner_{k}": round(v, 3) for k, v in action_stats(np.stack(executed)).items()})

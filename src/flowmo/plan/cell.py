@@ -184,25 +184,30 @@ def trajectory_arrays(res) -> dict:
     }
 
 
-def write_cell(cfg, method, boat, task, flow, csv, trajectories, model_file=None, log=print) -> dict:
-    """Run one cell and write its ``csv`` and ``trajectories`` atomically (trajectories first, the CSV last)."""
-    res = run_cell(cfg, method, boat, task, flow, model_file, log)
+def _write_cell_files(method, boat, task, flow, res, csv, trajectories) -> None:
+    """A cell's ``trajectories`` and ``csv``, atomically (trajectories first, the CSV last)."""
     atomic_write_bytes(trajectories, npz_bytes(trajectory_arrays(res)))
     write_csv(csv, CSV_COLUMNS, cell_rows(method, boat, task, flow, res))
+
+
+def write_cell(cfg, method, boat, task, flow, csv, trajectories, model_file=None, log=print) -> dict:
+    """Run one cell and write its ``csv`` and ``trajectories``."""
+    res = run_cell(cfg, method, boat, task, flow, model_file, log)
+    _write_cell_files(method, boat, task, flow, res, csv, trajectories)
     return res
 
 
 def write_learned_cells(cfg, method, boat, task, model_file, cells, log=print) -> dict:
     """Plan the learned ``method``'s cells of (``boat``, ``task``) for every family of ``plan.flows`` together
     (``run_learned_cells``) and write each cell's files as ``write_cell`` would, under the directory ``cells``:
-    ``<flow>.trajectories.npz`` and ``<flow>.csv``, a cell's trajectories before its CSV."""
+    ``<flow>.trajectories.npz`` and ``<flow>.csv``."""
     from pathlib import Path
 
     flows = list(cfg["plan"]["flows"])
     got = run_learned_cells(cfg, method, boat, task, flows, model_file, log)
     for flow in flows:
-        atomic_write_bytes(Path(cells) / f"{flow}.trajectories.npz", npz_bytes(trajectory_arrays(got[flow])))
-        write_csv(Path(cells) / f"{flow}.csv", CSV_COLUMNS, cell_rows(method, boat, task, flow, got[flow]))
+        _write_cell_files(method, boat, task, flow, got[flow], Path(cells) / f"{flow}.csv",
+                          Path(cells) / f"{flow}.trajectories.npz")
     return got
 
 

@@ -118,8 +118,6 @@ class CEMPlanner:
 
     def _noise(self, shape: tuple) -> np.ndarray:
         """Sampling noise (E, ...) of ``shape``: each block's rows from that block's generator."""
-        if len(self.blocks) == 1:
-            return coloured_noise(self.blocks[0][0], shape, self.s.noise_beta)
         return np.concatenate([coloured_noise(r, (int(c), *shape[1:]), self.s.noise_beta)
                                for r, c in self.blocks])
 

@@ -22,6 +22,7 @@ from flowmo.windows import HISTORY
 
 
 def _rows(state, rows):
+    """The model state (a tensor, or a tuple of them) at ``rows`` (an index array or a slice)."""
     if isinstance(state, tuple):
         return tuple(_rows(s, rows) for s in state)
     return state[rows]
@@ -76,7 +77,7 @@ class ModelPredictor:
             state = _repeat(state, N)
 
             def part(sl):
-                sub = tuple(s[sl] for s in state) if isinstance(state, tuple) else state[sl]
+                sub = _rows(state, sl)
                 return self.model.rollout(sub, fut[sl])[0].double().cpu().numpy()
 
             parts, fitted = in_chunks(part, E * N, self.chunk or E * N, "planning (candidate rollouts)",
