@@ -123,7 +123,7 @@ models:                          # architectures (parameter counts match the pap
     simnorm_group: 8
 
 train:
-  steps: 1600                    # AdamW steps; paper: 20,000
+  steps: 4000                    # AdamW steps; paper: 20,000 (the default chosen by the rule of PROTOCOL 18)
   batch: 32                      # windows per step; paper: 256
   pool: 65536                    # fixed pool of training windows; paper: 393,216
   lr: 3.0e-4

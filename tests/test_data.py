@@ -98,6 +98,22 @@ def test_splits_share_no_episode(datasets):
                        for i in range(tr.n_episodes) for j in range(te.n_episodes)])
 
 
+def test_the_validation_split_is_drawn_like_the_test_split_from_seeds_of_its_own(small_cfg, datasets):
+    from flowmo.data import split_config
+    from flowmo.names import VALIDATION
+
+    drawn, n = split_config(small_cfg, VALIDATION)
+    assert n == small_cfg["data"]["test_episodes"] and drawn == split_config(small_cfg, "test")[0]
+    cols, _ = build_episodes(small_cfg, VALIDATION)
+    for split in ("train", "test"):
+        other = load_dataset(datasets[split])
+        assert not set(cols["seed"].tolist()) & set(other["seed"].tolist()), f"no episode shared with {split}"
+        assert not np.any([np.allclose(cols["states"][i, 0], other["states"][j, 0])
+                           for i in range(n) for j in range(other.n_episodes)])
+    with pytest.raises(ValueError, match="validation"):
+        split_config(small_cfg, "valid")
+
+
 @pytest.fixture
 def copy_of(datasets, tmp_path):
     def make(split="train"):

@@ -41,6 +41,20 @@ def test_cell_episodes_are_the_same_for_every_method_and_prefix_stable():
     assert not np.array_equal(r1["actions"], r2["actions"])
 
 
+def test_validation_planning_episodes_are_none_of_the_grids():
+    from flowmo.plan.cell import PlanError, cell_episodes, run_learned_cells
+
+    cfg = _plan_cfg()
+    grid, grid_par, _ = cell_episodes(cfg, "triangle", "reach", "uniform", 3)
+    val, val_par, _ = cell_episodes(cfg, "triangle", "reach", "uniform", 3, episodes="validation")
+    assert not np.any([np.allclose(a, b) for a in grid_par for b in val_par]), "no physical draw is shared"
+    assert not any(np.allclose(a.start, b.start) for a in grid for b in val)
+    again, _, _ = cell_episodes(cfg, "triangle", "reach", "uniform", 2, episodes="validation")
+    assert all(np.array_equal(a.goals, b.goals) for a, b in zip(again, val)), "prefix-stable, as the grid's"
+    with pytest.raises(PlanError, match="namespace"):
+        run_learned_cells(cfg, "flowmo", "triangle", "reach", ["uniform"], "model.pt", episodes="test")
+
+
 def test_los_cell_rerun_is_byte_identical_and_never_imports_torch(tmp_path):
     import subprocess
     import sys

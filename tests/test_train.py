@@ -182,6 +182,31 @@ def test_training_is_deterministic(cfg, data_dir, tmp_path):
     assert la == lb
 
 
+def test_a_longer_runs_model_at_n_steps_is_the_n_step_run_under_a_constant_rate(cfg, data_dir, tmp_path):
+    """What the recipe study's snapshots rely on (benchmarks/train_recipes.py): with no warm-up and no decay
+    the first n steps of a longer run are the n-step run, and ``model_record`` writes it as that run does."""
+    from flowmo.checkpoints import fingerprint, save
+    from flowmo.data import load_dataset
+    from flowmo.train import model_record
+
+    short = copy.deepcopy(cfg)
+    short["train"].update(steps=4, warmup=0, decay="none")
+    long = copy.deepcopy(short)
+    long["train"]["steps"] = 8
+    manifest = load_dataset(data_dir).manifest
+
+    def snapshot(done, net):
+        if done == 4:
+            save(model_record(net, "lewm", short, fingerprint("lewm", short, manifest), "cpu"), tmp_path / "s4.pt")
+
+    (tmp_path / "a").mkdir()
+    train("lewm", long, data_dir, tmp_path / "a/lewm.pt", tmp_path / "a/lewm.csv", tmp_path / "a/ckpt",
+          log=lambda m: None, every=4, on_step=snapshot)
+    run("lewm", short, data_dir, tmp_path / "b")
+    assert (tmp_path / "s4.pt").read_bytes() == (tmp_path / "b/lewm.pt").read_bytes()
+    assert (tmp_path / "a/lewm.pt").read_bytes() != (tmp_path / "b/lewm.pt").read_bytes()
+
+
 @pytest.mark.pipeline
 def test_resume_after_kill_equals_uninterrupted(cfg, data_dir, tmp_path):
     c = copy.deepcopy(cfg)

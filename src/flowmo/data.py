@@ -38,7 +38,7 @@ import numpy as np
 
 from flowmo.errors import FlowmoError
 from flowmo.io import atomic_dir
-from flowmo.names import BOATS, FLOW_FAMILIES, SPLITS
+from flowmo.names import BOATS, FLOW_FAMILIES, SPLITS, VALIDATION
 from flowmo.sim import PARAM_NAMES, STATE_NAMES
 from flowmo.sim.episodes import MODES, sample_episode, simulate
 
@@ -79,15 +79,19 @@ OOD = "ood/"
 
 def split_config(cfg: dict, split: str) -> tuple[dict, int]:
     """The sections ``seed``, ``sim`` and ``data`` an episode of ``split`` is drawn under, and the split's episode
-    count. A training or test split takes ``cfg``'s own; an ``ood/<name>`` split takes ``ood.splits.<name>``'s
-    ranges merged over ``sim.flows`` and its families, equally weighted, as ``data.flow_families``."""
+    count. A training or test split takes ``cfg``'s own; the validation split is drawn like the test split
+    (its sections and ``data.test_episodes``) from seeds of its own; an ``ood/<name>`` split takes
+    ``ood.splits.<name>``'s ranges merged over ``sim.flows`` and its families, equally weighted, as
+    ``data.flow_families``."""
     if split in SPLITS:
         return {k: cfg[k] for k in ("seed", "sim", "data")}, int(cfg["data"][f"{split}_episodes"])
+    if split == VALIDATION:
+        return {k: cfg[k] for k in ("seed", "sim", "data")}, int(cfg["data"]["test_episodes"])
     name = split[len(OOD):] if split.startswith(OOD) else None
     splits = cfg.get("ood", {}).get("splits", {})
     if name not in splits:
-        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS} or ood/<name> for a name of "
-                         f"ood.splits ({', '.join(splits) or 'none configured'})")
+        raise ValueError(f"unknown split {split!r}; expected one of {SPLITS}, {VALIDATION!r} or ood/<name> for a "
+                         f"name of ood.splits ({', '.join(splits) or 'none configured'})")
     from flowmo.config import merge
 
     ood = splits[name]

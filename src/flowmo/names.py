@@ -49,6 +49,9 @@ FLOW_FAMILIES = (
 TASKS = ("reach", "station_keeping", "square", "zigzag")
 #: The dataset splits.
 SPLITS = ("train", "test")
+#: The validation split: drawn like the test split under its own seeds, for choosing a recipe (never
+#: trained on, never reported; ``benchmarks/select_recipe.py``, paper/PROTOCOL.md section 18).
+VALIDATION = "validation"
 #: Frames of history a window carries: o_{t-31..t} (the paper's 32).
 HISTORY = 32
 #: The context-ablation conditions of FlowMo-WM's c_t (the paper's inferred, zero and shuffled context).

@@ -225,6 +225,14 @@ def fitting_step(net, opt, batcher, windows, tc: dict, name: str, step: int, mic
             log(f"{name}: out of CUDA memory at step {step}; micro-batches of {micro} windows from now on")
 
 
+def model_record(net, name: str, cfg: dict, fp: str, device, train_seed: int = 0) -> dict:
+    """The model file's contents: ``net``'s weights after ``cfg``'s ``train.steps``, with what made them."""
+    return {"format": MODEL_FORMAT, "version": VERSION, "model": name, **made_with(cfg, name), "fingerprint": fp,
+            **({"train_seed": int(train_seed)} if train_seed else {}),
+            "step": int(cfg["train"]["steps"]), "n_params": n_params(net), "trained_on": describe_device(device),
+            "model_state": {k: v.detach().cpu() for k, v in net.state_dict().items()}}
+
+
 def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=print, every=0, on_step=None,
           train_seed: int = 0) -> dict:
     """Train ``model`` under training seed ``train_seed`` (one of ``train.seeds``) on the training dataset
@@ -311,10 +319,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
             save(ck, ckpt_path)
     bar.close()
     net.eval()
-    save({"format": MODEL_FORMAT, "version": VERSION, "model": name, **made_with(cfg, name), "fingerprint": fp,
-           **({"train_seed": int(train_seed)} if train_seed else {}),
-           "step": int(tc["steps"]), "n_params": n_params(net), "trained_on": describe_device(device),
-           "model_state": {k: v.detach().cpu() for k, v in net.state_dict().items()}}, Path(model_file))
+    save(model_record(net, name, cfg, fp, device, train_seed), Path(model_file))
     write_csv(metrics, METRIC_FIELDS, [[r[0], *(f"{x:.6g}" for x in r[1:6]), r[6], r[7]] for r in rows])
     if ckpt_path.exists():
         ckpt_path.unlink()

@@ -43,16 +43,22 @@ def check_cell(method: str, boat: str, task: str, flow: str) -> None:
             raise PlanError(f"unknown {what} {value!r}; expected one of {tuple(allowed)}")
 
 
-def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = None):
+#: The seed namespaces of a cell's episodes and of its planner's draws: the grid's, and the validation
+#: episodes' (``benchmarks/select_recipe.py``), which share no episode or draw with the grid.
+EPISODES = {"grid": ("plan-episode", "planner"), "validation": ("plan-validation", "planner-validation")}
+
+
+def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = None, episodes: str = "grid"):
     """The cell's episodes, the same for every method: task instances, (n, P) physical parameters, flows.
 
     Episode i is drawn from the generator of (seed, "plan-episode", boat, task, flow, i) alone, so the
-    first k episodes of a cell do not depend on how many the cell has.
+    first k episodes of a cell do not depend on how many the cell has; ``episodes="validation"`` draws
+    them from the validation namespace instead (``EPISODES``).
     """
     n = int(cfg["plan"]["episodes"]) if n is None else int(n)
     instances, params, flows = [], [], []
     for i in range(n):
-        rng = rng_for(cfg["seed"], "plan-episode", boat, task, flow, i)
+        rng = rng_for(cfg["seed"], EPISODES[episodes][0], boat, task, flow, i)
         instances.append(sample_task(task, rng))
         params.append(sample_vehicle(boat, rng, cfg["sim"]["boats"]).values)
         flows.append(make_flow(flow, rng, cfg["sim"]["flows"]))
@@ -117,14 +123,16 @@ def _log_result(log, method, boat, task, flow, res) -> None:
         f"distance {res['final_distance'].mean():.3f} m, mean steps {res['steps'].mean():.1f}")
 
 
-def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model_file, log=print) -> dict:
+def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model_file, log=print, n=None,
+                      episodes: str = "grid") -> dict:
     """The learned ``method``'s cells of (``boat``, ``task``) and each of ``flows``, planned together in
     lock-step as one batch of episodes; {flow: the cell's results}.
 
     Each cell keeps its own episodes and its own planner generator (a block of the planner's), so a cell
     planned with others makes the draws it makes alone; only the float order of the batched products can
     differ (paper/PROTOCOL.md, section 21). The cells share the task, hence the step limit. Each decision
-    plans the episodes still running only (``run_planned``'s ``live_only``).
+    plans the episodes still running only (``run_planned``'s ``live_only``). ``n`` and ``episodes`` pick
+    the first ``n`` episodes of each cell and their namespace (``cell_episodes``, ``EPISODES``).
     """
     for flow in flows:
         check_cell(method, boat, task, flow)
@@ -138,7 +146,9 @@ def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model
     from flowmo.device import resolve_device
     from flowmo.plan.predictor import ModelPredictor
 
-    cells = [cell_episodes(cfg, boat, task, flow) for flow in flows]
+    if episodes not in EPISODES:
+        raise PlanError(f"unknown episode namespace {episodes!r}; expected one of {tuple(EPISODES)}")
+    cells = [cell_episodes(cfg, boat, task, flow, n, episodes) for flow in flows]
     instances = [i for c in cells for i in c[0]]
     params = np.concatenate([c[1] for c in cells])
     flow_fields = [f for c in cells for f in c[2]]
@@ -150,7 +160,8 @@ def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model
     model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
     settings, replan_every = planner_settings(cfg["plan"]["planner"])
     predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"])
-    blocks = [(rng_for(cfg["seed"], "planner", method, boat, task, flow), k) for flow, k in zip(flows, counts)]
+    blocks = [(rng_for(cfg["seed"], EPISODES[episodes][1], method, boat, task, flow), k)
+              for flow, k in zip(flows, counts)]
     planner = CEMPlanner(settings, np.full(n, boat == "twin"), blocks)
     log(f"{method}/{boat}/{task}/{'+'.join(flows)}: {n} episodes ({len(flows)} cell(s) together), planner "
         f"{settings}, replanning every {replan_every} steps on {device}, {torch.get_num_threads()} torch threads")
