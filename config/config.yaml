@@ -203,5 +203,5 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
     effort_weight: 0.01          # weight of sum ||a||^2 against the route's distance still to go [m]
     noise_beta: 2.0              # sampling noise with power spectrum 1/f^beta along the horizon (iCEM; 0: white)
     carry_elites: 4              # a round's best sequences kept as candidates of the next (iCEM)
-    replan_every: 10             # executed steps per decision; paper: 1 (see paper/PROTOCOL.md)
+    replan_every: 5              # executed steps per decision; paper: 1 (PROTOCOL 16: 5 by its rule, 10 before)
   overrides: {}                  # per learned method, planner settings for it alone (e.g. {flowmo: {candidates: 128}})
