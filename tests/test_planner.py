@@ -97,9 +97,10 @@ def test_cells_planned_together_draw_what_each_cell_draws_alone():
 
 
 #: Successes of the shared planner with the true simulator as its model at the default profile's budget
-#: (32 x 45 x 3, coloured noise, replanning every 10 steps) on ``floor_episodes(boat, 1)`` (12 episodes),
-#: pinned a little below what it reaches (measured: twin 10 of 12, square 1 of 3; triangle 12 of 12; with the
-#: white-noise sampling of plain CEM at 64 x 15 x 2 the twin reached 30 % of the grid's episodes).
+#: (32 x 45 x 3, coloured noise, at its replanning interval: 5 steps, 10 when the floors were set) on
+#: ``floor_episodes(boat, 1)`` (12 episodes), pinned a little below what it reaches (measured at 10: twin 10
+#: of 12, square 1 of 3; triangle 12 of 12; with the white-noise sampling of plain CEM at 64 x 15 x 2 the
+#: twin reached 30 % of the grid's episodes).
 PLANNER_FLOORS = {"twin": 9, "triangle": 11}
 
 
