@@ -65,15 +65,12 @@ def validation_data(cfg: dict, work: Path):
 def predict(cfg: dict, work: Path, files) -> None:
     import torch
 
-    from flowmo.checkpoints import load_model
-    from flowmo.evaluate import encode_all, heading_error, position_error, rollout_all
-    from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval
+    from flowmo.evaluate import bootstrap, encode_all, eval_model, heading_error, position_error, rollout_all
     from flowmo.windows import WindowBatcher, draw_pool, window_index
 
     ds = validation_data(cfg, work)
     all_w = window_index(ds.n_episodes, ds.steps, cfg["windows"]["horizon"])
     windows = draw_pool(all_w, min(int(cfg["eval"]["windows"]), len(all_w)), cfg["seed"], f"eval/{VALIDATION}")
-    draws, inv = episode_resamples(windows[:, 0], int(cfg["eval"]["bootstrap"]), cfg["seed"], VALIDATION)
     batcher = WindowBatcher.for_config(ds, cfg, "cpu")
     chunk = int(cfg["eval"]["batch"])
     out = work / "predict.csv"
@@ -81,15 +78,13 @@ def predict(cfg: dict, work: Path, files) -> None:
     for f in files:
         ident = parse(f)
         t0 = time.perf_counter()
-        net, _ = load_model(f, expect_model=ident["model"], cfg=cfg)
+        net = eval_model(cfg, ident["model"], f, batcher)
         with torch.no_grad():
             state, fut, target = encode_all(net, batcher, windows, chunk)
             pred = rollout_all(net, state, fut, chunk)
         pos, head = position_error(pred, target), heading_error(pred, target)
         values = np.stack([pos[:, 1], pos[:, 20], pos[:, 60], head[:, 1]], axis=1)
-        boot = boot_episode_mean(values, draws, inv)
-        lo, hi = percentile_interval(boot)
-        mean = values.mean(axis=0)
+        mean, lo, hi = bootstrap(values, windows[:, 0], int(cfg["eval"]["bootstrap"]), cfg["seed"], VALIDATION)
         rows[(ident["model"], str(ident["batch"]), str(ident["steps"]))] = [
             ident["model"], ident["batch"], ident["steps"], *(f"{v:.4f}" for v in (
                 mean[0], mean[1], lo[1], hi[1], mean[2], mean[3], lo[3], hi[3]))]
