@@ -13,6 +13,13 @@ must give each cell the same episodes and draws (paper/PROTOCOL.md, section 21);
 how many cells' CSV and trajectories are byte-identical to the reference's (the baseline's, else the per-cell
 jobs') and, where not, how many episodes' success or trajectory differ. Prints one JSON line per (method,
 boat, task) and a total; the outputs stay under ``--out``.
+
+With ``--rollouts`` the ways are instead the grouped jobs with each ``plan.rollout`` (``torch``, the
+reference, and ``onnxruntime``), so the whole learned-cell stage's time is compared between the two, tracing
+included:
+
+    python benchmarks/bench_cells.py --rollouts --models results/models --configfile config/config.yaml \
+        --cells flowmo/twin/square lewm/triangle/zigzag --out /tmp/cells
 """
 
 from __future__ import annotations
@@ -43,11 +50,16 @@ def _job(args: list[str], threads: int, env=None) -> float:
 
 
 def run_way(way: str, root: Path, ids: list[str], flows: list[str], conf: list[str], env, threads: int) -> float:
-    """One (method, boat, task)'s cells the ``way`` given (``grouped``: one job; else one job per cell, with
-    ``env``'s package for the baseline), each cell's files under ``root/way/<flow>/``; the jobs' seconds."""
-    if way == "grouped":
-        d = root / "grouped"
+    """One (method, boat, task)'s cells the ``way`` given (``grouped`` or ``grouped_<rollout>``: one job, with
+    that ``plan.rollout``; else one job per cell, with ``env``'s package for the baseline), each cell's files
+    under ``root/way/<flow>/``; the jobs' seconds."""
+    if way.startswith("grouped"):
+        d = root / way / "job"
         d.mkdir(parents=True, exist_ok=True)
+        if way != "grouped":
+            rollout = root / way / "rollout.yaml"
+            rollout.write_text(f"plan:\n  rollout: {way.removeprefix('grouped_')}\n")
+            conf = [*conf, f"--configfile={rollout.resolve()}"]
         seconds = _job(["plan-cells-learned", *ids, f"--out=cells={d}", *conf], threads)
         for flow in flows:
             (root / way / flow).mkdir(parents=True, exist_ok=True)
@@ -82,11 +94,15 @@ def main():
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--baseline", type=Path, help="another checkout, whose per-cell jobs are the reference")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--rollouts", action="store_true", help="compare the grouped jobs' plan.rollout backends")
     args = ap.parse_args()
     flows = list(load(args.configfile)["plan"]["flows"])
     conf = [f"--configfile={Path(c).resolve()}" for c in args.configfile]
-    ways = ["grouped", "per_cell"] + (["baseline"] if args.baseline else [])
-    reference = "baseline" if args.baseline else "per_cell"
+    if args.rollouts:
+        ways, reference = ["grouped_torch", "grouped_onnxruntime"], "grouped_torch"
+    else:
+        ways = ["grouped", "per_cell"] + (["baseline"] if args.baseline else [])
+        reference = "baseline" if args.baseline else "per_cell"
     base_env, base_conf = None, conf
     if args.baseline:  # the baseline reads its own checkout's copy of each profile (its schema may differ)
         base_env = {**os.environ, "PYTHONPATH": str(args.baseline.resolve() / "src")}

@@ -180,7 +180,10 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
   tasks: [reach, station_keeping, square, zigzag]
   flows: [none, uniform, vortex, double_gyre, source_sink, source_sink_pair, gradient, shear, turbulent_patch,
           random_fourier]
-  device: auto                   # learned cells: auto (cuda if available), cpu or cuda
+  device: auto                   # learned cells: auto (cuda if available; with rollout onnxruntime the CPU),
+                                 # cpu or cuda
+  rollout: onnxruntime           # learned cells' candidate rollouts: torch, or the model's own rollout traced
+                                 # onto ONNX Runtime's CPU provider (about 2x faster on 2 cores; PROTOCOL 21)
   group_flows: true              # learned cells: one job per (method, boat, task) plans its ten families'
                                  # cells together (true; 1.6x faster, the same bytes) or one job per cell
                                  # (false; PROTOCOL 21)

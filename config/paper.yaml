@@ -33,6 +33,7 @@ ood:                             # the test split's sizes
 
 plan:
   group_flows: false             # one job per learned cell, as the paper's grid (PROTOCOL 21)
+  rollout: torch                 # the rollouts on the GPU (ONNX Runtime's is a CPU path; PROTOCOL 21)
   episodes: 50                   # 8 methods x 2 boats x 4 tasks x 10 families = 640 cells x 50 episodes
   ceiling:
     episodes: 10                 # the ceiling's first 10 episodes of each cell: 400 of 2,000 per boat (PROTOCOL 16)

@@ -85,12 +85,14 @@ STAGES = {
     "plan_cell_los": Stage("flowmo.plan.cell:write_cell", "one LOS cell of the planning grid",
                            ("seed", "sim", "plan.episodes", "plan.los"), ("method", "boat", "task", "flow")),
     "plan_cell_learned": Stage("flowmo.plan.cell:write_cell", "one learned cell of the planning grid",
-                               ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.planner"),
+                               ("seed", "sim", "render", "plan.episodes", "plan.device", "plan.rollout",
+                                "plan.planner"),
                                ("method", "boat", "task", "flow"), torch=True, device=True),
     "plan_cells_learned": Stage("flowmo.plan.cell:write_learned_cells", "a learned method's cells of one boat and "
                                 "task, of every family of plan.flows, planned together (plan.group_flows)",
                                 ("seed", "sim", "render", "plan.episodes", "plan.flows", "plan.device",
-                                 "plan.planner"), ("method", "boat", "task"), torch=True, device=True),
+                                 "plan.rollout", "plan.planner"), ("method", "boat", "task"), torch=True,
+                                device=True),
     "plan_cell_ceiling": Stage("flowmo.plan.cell:write_cell", "one cell of the planner's ceiling: the shared "
                                "planner over the true simulator (a diagnostic, not one of the paper's methods)",
                                ("seed", "sim", "plan.episodes", "plan.ceiling", "plan.planner"),

@@ -22,6 +22,7 @@ dependencies:
       - dpath==2.2.0
       - fastjsonschema==2.22.3
       - filelock==4.5.1
+      - flatbuffers==26.12.11
       - fonttools==4.69.1
       - fsspec==2026.9.0
       - gitdb==4.0.12
@@ -38,15 +39,19 @@ dependencies:
       - kiwisolver==1.5.1
       - MarkupSafe==3.0.4
       - matplotlib==3.11.2
+      - ml_dtypes==0.7.0
       - mpmath==1.3.0
       - narwhals==2.31.0
       - nbformat==5.11.1
       - networkx==3.6.1
       - numpy==2.4.6
+      - onnx==1.24.0
+      - onnxruntime==1.32.0
       - packaging==25.0
       - pandas==3.1.2
       - pillow==13.0.0
       - platformdirs==4.14.10
+      - protobuf==7.37.1
       - psutil==7.2.2
       - PuLP==3.3.2
       - pydantic==2.14.4

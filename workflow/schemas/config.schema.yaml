@@ -373,7 +373,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, group_flows, device, los, planner, overrides, ceiling]
+    required: [episodes, tasks, flows, group_flows, device, rollout, los, planner, overrides, ceiling]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -389,7 +389,12 @@ properties:
                        turbulent_patch, random_fourier]}
         minItems: 1
         uniqueItems: true
-      device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available)"}
+      device: {enum: [auto, cpu, cuda], description: "learned cells' torch device (auto: cuda if available, the
+        CPU with rollout onnxruntime)"}
+      rollout:
+        enum: [torch, onnxruntime]
+        description: "learned cells' candidate rollouts: torch, or the model's own rollout traced onto ONNX Runtime's
+          CPU provider (flowmo.plan.ort; PROTOCOL 21)"
       group_flows:
         type: boolean
         description: "true: one learned job per (method, boat, task) plans the cells of every family of plan.flows

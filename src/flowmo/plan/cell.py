@@ -156,15 +156,20 @@ def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model
     n = len(instances)
     dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
     boats = [boat] * n
-    device = resolve_device(cfg["plan"]["device"], "plan.device")
+    rollout = cfg["plan"]["rollout"]
+    # ONNX Runtime's rollout runs on the CPU, so "auto" means the CPU there; an explicit "cuda" is refused
+    device = torch.device("cpu") if rollout == "onnxruntime" and cfg["plan"]["device"] == "auto" else \
+        resolve_device(cfg["plan"]["device"], "plan.device")
     model, made = load_model(model_file, expect_model=method, cfg=cfg, device=device)
     settings, replan_every = planner_settings(cfg["plan"]["planner"])
-    predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"])
+    predictor = ModelPredictor(model, boats, made["image_size"], device=device, hull_scale=made["hull_scale"],
+                               rollout=rollout)
     blocks = [(rng_for(cfg["seed"], EPISODES[episodes][1], method, boat, task, flow), k)
               for flow, k in zip(flows, counts)]
     planner = CEMPlanner(settings, np.full(n, boat == "twin"), blocks)
     log(f"{method}/{boat}/{task}/{'+'.join(flows)}: {n} episodes ({len(flows)} cell(s) together), planner "
-        f"{settings}, replanning every {replan_every} steps on {device}, {torch.get_num_threads()} torch threads")
+        f"{settings}, replanning every {replan_every} steps on {device}, {torch.get_num_threads()} torch threads, "
+        f"rollouts by {rollout}")
     res = run_planned(predictor, planner, boats, params, flow_fields, instances, dt, substeps, replan_every,
                       live_only=True)
     out, start = {}, 0

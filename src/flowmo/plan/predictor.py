@@ -8,7 +8,8 @@ an episode: the history is padded with the first frame's embedding and zero
 actions, which is exact for a boat that starts at rest with idle thrusters,
 as every planning episode does.  Per decision the latent state is computed
 once per episode, then every candidate of every episode is rolled out as one
-batched tensor under ``torch.no_grad()`` (in slices, after an out-of-memory error: ``flowmo.memory``).
+batched tensor under ``torch.no_grad()`` (in slices, after an out-of-memory error: ``flowmo.memory``), by
+torch or (``rollout="onnxruntime"``) by the model's own rollout traced onto ONNX Runtime (``flowmo.plan.ort``).
 """
 
 from __future__ import annotations
@@ -35,7 +36,17 @@ def _repeat(state, n: int):
 
 
 class ModelPredictor:
-    def __init__(self, model, boats, size: int, device="cpu", chunk: int = 0, hull_scale: float = 1.0):
+    def __init__(self, model, boats, size: int, device="cpu", chunk: int = 0, hull_scale: float = 1.0,
+                 rollout: str = "torch"):
+        from flowmo.plan.ort import ROLLOUTS, RolloutError
+
+        if rollout not in ROLLOUTS:
+            raise RolloutError(f"unknown plan.rollout {rollout!r}; expected one of {ROLLOUTS}")
+        if rollout == "onnxruntime" and torch.device(device).type != "cpu":
+            raise RolloutError(f"plan.rollout: onnxruntime runs on the CPU, but plan.device resolved to {device}; "
+                               f"set plan.rollout: torch to plan on the GPU")
+        self.rollout = rollout
+        self._traced = {}  # horizon: the model's rollout traced onto ONNX Runtime (rollout="onnxruntime")
         self.model = model.eval()
         self.chunk = int(chunk)  # candidate rollouts at a time (0: all; fewer after an out-of-memory error)
         self.boats = list(boats)
@@ -78,7 +89,13 @@ class ModelPredictor:
 
             def part(sl):
                 sub = _rows(state, sl)
-                return self.model.rollout(sub, fut[sl])[0].double().cpu().numpy()
+                if self.rollout == "torch":
+                    return self.model.rollout(sub, fut[sl])[0].double().cpu().numpy()
+                if Hp not in self._traced:
+                    from flowmo.plan.ort import OrtRollout
+
+                    self._traced[Hp] = OrtRollout(self.model, sub, fut[sl], torch.get_num_threads())
+                return self._traced[Hp](sub, fut[sl]).astype(np.float64)
 
             parts, fitted = in_chunks(part, E * N, self.chunk or E * N, "planning (candidate rollouts)",
                                       "plan.planner.candidates or plan.episodes")
