@@ -126,6 +126,20 @@ def test_training_seeds_decide_which_jobs_exist_and_no_jobs_config(cfg):
             validate(wrong)
 
 
+def test_a_rollout_setting_that_cannot_run_is_refused_before_any_job(cfg):
+    """plan.rollout outside its choices, and ONNX Runtime's CPU rollouts asked to plan on the GPU, stop at the
+    config's validation, naming the key; torch on the GPU, and ONNX Runtime with auto, pass."""
+    for rollout, device, match in (("tensorrt", "auto", "plan.rollout"), ("onnxruntime", "cuda", "plan.rollout")):
+        wrong = copy.deepcopy(cfg)
+        wrong["plan"].update(rollout=rollout, device=device)
+        with pytest.raises(ConfigError, match=match):
+            validate(wrong)
+    for rollout, device in (("torch", "cuda"), ("onnxruntime", "auto")):
+        fine = copy.deepcopy(cfg)
+        fine["plan"].update(rollout=rollout, device=device)
+        validate(fine)
+
+
 def test_run_config_is_named_by_its_content_and_refused_when_damaged(cfg, tmp_path):
     from flowmo.config import read_run_config, write_run_config
 

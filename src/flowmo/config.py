@@ -157,6 +157,9 @@ def _check_semantics(cfg: dict) -> None:
     if 0 not in tc["seeds"]:
         raise ConfigError(f"config key train.seeds: {tc['seeds']} lacks seed 0, whose run the tables and figures "
                           f"show (list it first, e.g. [0, {', '.join(map(str, tc['seeds']))}])")
+    if cfg["plan"]["rollout"] == "onnxruntime" and cfg["plan"]["device"] == "cuda":
+        raise ConfigError("config key plan.rollout: onnxruntime runs the learned cells' rollouts on the CPU, but "
+                          "plan.device is 'cuda'; set plan.rollout: torch to plan on the GPU, or plan.device: auto")
     for method in [None, *sorted(cfg["plan"]["overrides"])]:
         where = f"plan.overrides.{method}" if method else "plan.planner"
         settings = planner_for(cfg, method)
