@@ -40,6 +40,7 @@ def test_the_rollout_on_onnx_runtime_is_the_models_own_within_float32_rounding(n
     import torch
 
     from flowmo.checkpoints import load_model
+    from flowmo.plan.predictor import _repeat
 
     cfg, data, root = tiny_models
     model, _ = load_model(root / f"{name}.pt", expect_model=name, cfg=cfg)
@@ -51,10 +52,8 @@ def test_the_rollout_on_onnx_runtime_is_the_models_own_within_float32_rounding(n
     state = by_torch._state
     with torch.no_grad():  # the same state's rollout in float64: the exact reference
         wide = tuple(s.double() for s in state) if isinstance(state, tuple) else state.double()
-        fut = torch.as_tensor(cand.reshape(48, 12, 3))
-        exact = copy.deepcopy(model).double().rollout(
-            tuple(s.repeat_interleave(16, dim=0) for s in wide) if isinstance(wide, tuple)
-            else wide.repeat_interleave(16, dim=0), fut)[0].numpy().reshape(ref.shape)
+        exact = copy.deepcopy(model).double().rollout(_repeat(wide, 16), torch.as_tensor(cand.reshape(48, 12, 3)))[0]
+        exact = exact.numpy().reshape(ref.shape)
     assert_order_close(got, ref, exact, f"{name}: the traced rollout's poses")
     rows = np.array([0, 2])  # two of the three episodes, a batch the trace was not made at
     assert_order_close(by_ort(cand[rows], rows=rows), ref[rows], exact[rows], f"{name}: the running rows' poses")

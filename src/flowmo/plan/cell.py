@@ -55,6 +55,8 @@ def cell_episodes(cfg: dict, boat: str, task: str, flow: str, n: int | None = No
     first k episodes of a cell do not depend on how many the cell has; ``episodes="validation"`` draws
     them from the validation namespace instead (``EPISODES``).
     """
+    if episodes not in EPISODES:
+        raise PlanError(f"unknown episode namespace {episodes!r}; expected one of {tuple(EPISODES)}")
     n = int(cfg["plan"]["episodes"]) if n is None else int(n)
     instances, params, flows = [], [], []
     for i in range(n):
@@ -146,8 +148,6 @@ def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model
     from flowmo.device import resolve_device
     from flowmo.plan.predictor import ModelPredictor
 
-    if episodes not in EPISODES:
-        raise PlanError(f"unknown episode namespace {episodes!r}; expected one of {tuple(EPISODES)}")
     cells = [cell_episodes(cfg, boat, task, flow, n, episodes) for flow in flows]
     instances = [i for c in cells for i in c[0]]
     params = np.concatenate([c[1] for c in cells])
