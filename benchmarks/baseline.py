@@ -1,4 +1,5 @@
-"""What the speed benchmarks share: this machine's own fp32 matmul rate, and timing against another checkout.
+"""What the speed benchmarks share: the fastest-of timing, this machine's own fp32 matmul rate, and timing against
+another checkout with the sides' order rotated.
 
 A speed is only comparable within one run on one machine (sessions' machines differ by up to 1.5x, and one
 machine's speed drifts between runs), so the benchmarks report:
@@ -7,7 +8,8 @@ machine's speed drifts between runs), so the benchmarks report:
   the same thread count: the share of what this CPU can do;
 - with ``--baseline DIR`` (another checkout of the project, for example ``git worktree add /tmp/old
   d5e19d4``), a speedup measured in one run: ``interleaved`` runs the benchmark's measurement in a fresh
-  process for this checkout and for ``DIR`` in turn, A, B, A, B, ..., and keeps each side's minimum. The
+  process for this checkout and for ``DIR`` in turn, A, B, then B, A, ... (``rotated``), and keeps each side's
+  minimum. The
   measuring code is this checkout's script; only the ``flowmo`` package it imports is the baseline's
   (``PYTHONPATH=DIR/src``), so both sides are timed the same way.
 """
@@ -21,24 +23,37 @@ import sys
 import time
 from pathlib import Path
 
-import torch
-
 REPO = Path(__file__).resolve().parent.parent
 #: The flag that makes a benchmark script print one measurement as JSON on its last line (``interleaved``).
 CHILD = "--measure-json"
 
 
-def matmul_gflops(n: int = 2048, repeats: int = 5) -> float:
-    """This process's fp32 matrix-product rate at its torch thread count: 2 n^3 FLOPs over the fastest of
-    ``repeats`` products (after one warm-up)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    a @ b
+def best_of(fn, repeats: int, warmup: bool = True) -> float:
+    """The least disturbed wall time of ``fn()``: the minimum over ``repeats`` calls (after one untimed call, with
+    ``warmup``)."""
+    if warmup:
+        fn()
     best = float("inf")
     for _ in range(repeats):
         t = time.perf_counter()
-        a @ b
+        fn()
         best = min(best, time.perf_counter() - t)
-    return 2 * n ** 3 / best / 1e9
+    return best
+
+
+def rotated(items: list, k: int) -> list:
+    """``items`` rotated by ``k``: round ``k``'s order of the sides measured, so that no side always goes first."""
+    k %= max(1, len(items))
+    return list(items[k:]) + list(items[:k])
+
+
+def matmul_gflops(n: int = 2048, repeats: int = 5) -> float:
+    """This process's fp32 matrix-product rate at its torch thread count: 2 n^3 FLOPs over the fastest of
+    ``repeats`` products (after one warm-up)."""
+    import torch
+
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    return 2 * n ** 3 / best_of(lambda: a @ b, repeats) / 1e9
 
 
 def checkout_src(path) -> Path:
@@ -55,7 +70,8 @@ def interleaved(script: str, argv: list[str], baseline, rounds: int) -> dict[str
     sides = {"this": REPO / "src", "baseline": checkout_src(baseline)}
     out = {side: [] for side in sides}
     for r in range(rounds):
-        for side, src in sides.items():
+        for side in rotated(list(sides), r):
+            src = sides[side]
             env = dict(os.environ, PYTHONPATH=str(src))
             proc = subprocess.run([sys.executable, script, *argv, CHILD], env=env, capture_output=True, text=True)
             if proc.returncode != 0:

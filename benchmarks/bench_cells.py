@@ -38,6 +38,9 @@ from flowmo.config import REPO_ROOT as REPO
 from flowmo.config import load
 from flowmo.plan.cell import load_trajectories
 
+sys.path.insert(0, str(Path(__file__).parent))
+from baseline import rotated  # noqa: E402
+
 
 def _job(args: list[str], threads: int, env=None) -> float:
     """Run ``flowmo ARGS`` in a fresh process; its wall seconds."""
@@ -115,7 +118,7 @@ def main():
         model = f"--in=model_file={args.models.resolve() / f'{method}.pt'}"
         root = args.out / method / boat / task
 
-        order = ways[k % len(ways):] + ways[:k % len(ways)]
+        order = rotated(ways, k)
         seconds = {way: run_way(way, root, [*ids, model], flows, base_conf if way == "baseline" else conf,
                                 base_env if way == "baseline" else None, args.threads) for way in order}
         row = {"cells": spec, "reference": reference}

@@ -17,7 +17,8 @@ Runtime brings at most: 1 / (1 - share + share / r). The whole stage is measured
 from __future__ import annotations
 
 import argparse
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -27,21 +28,13 @@ from flowmo.models import MODELS, build, model_section
 from flowmo.plan.cell import planner_settings
 from flowmo.plan.ort import OrtRollout
 from flowmo.plan.planner import CEMPlanner
-from flowmo.plan.predictor import ModelPredictor
+from flowmo.plan.predictor import ModelPredictor, _repeat
 from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
+from flowmo.stats import UNIT_ROUNDOFF_32
 
-UNIT_ROUNDOFF_32 = 2.0 ** -24
-
-
-def fastest(fn, repeats: int) -> float:
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+sys.path.insert(0, str(Path(__file__).parent))
+from baseline import best_of as fastest  # noqa: E402
 
 
 def measure(name: str, cfg: dict, args) -> dict:
@@ -57,8 +50,7 @@ def measure(name: str, cfg: dict, args) -> dict:
     pred.observe(true_state)
     with torch.no_grad():
         state = model.encode_embeddings(pred.emb[:, pred.cols], pred.actions)
-    parts = tuple(s.repeat_interleave(N, dim=0) for s in (state if isinstance(state, tuple) else (state,)))
-    state = parts if isinstance(state, tuple) else parts[0]
+    state = _repeat(state, N)
     fut = torch.rand(E * N, H, 3) * 2 - 1
     with torch.no_grad():
         ref = model.rollout(state, fut)[0].numpy()

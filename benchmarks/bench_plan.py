@@ -20,7 +20,6 @@ in turn (``baseline.interleaved``).
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ from flowmo.plan.tasks import Tracker, sample_task
 from flowmo.seeding import rng_for
 
 sys.path.insert(0, str(Path(__file__).parent))
-from baseline import CHILD, fastest, interleaved, matmul_gflops, without_baseline_args
+from baseline import CHILD, best_of, fastest, interleaved, matmul_gflops, without_baseline_args
 
 
 def measure(args) -> dict:
@@ -64,17 +63,8 @@ def measure(args) -> dict:
                 zz = zz + F(za) + R(torch.cat([za, c], 1)) - R(torch.cat([za, torch.zeros_like(c)], 1))
                 head(zz)
 
-        def timed(fn):
-            fn()
-            best = float("inf")
-            for _ in range(3):
-                t = time.perf_counter()
-                fn()
-                best = min(best, time.perf_counter() - t)
-            return best
-
-        out["plain_s"] = timed(plain)
-        out["rollout_s"] = timed(lambda: model.rollout((z, c), a))
+        out["plain_s"] = best_of(plain, 3)
+        out["rollout_s"] = best_of(lambda: model.rollout((z, c), a), 3)
     out["transitions"] = B * H
 
     rng = rng_for(0, "bench-plan")
@@ -93,12 +83,7 @@ def measure(args) -> dict:
         pred.observe(state, np.zeros((E, 3)))
         planner.plan(pred, tracker.goals, tracker.idx, tracker.n_goals)
 
-    best = float("inf")
-    for _ in range(args.decisions):
-        t = time.perf_counter()
-        decision()
-        best = min(best, time.perf_counter() - t)
-    out["decision_s"] = best
+    out["decision_s"] = best_of(decision, args.decisions, warmup=False)  # the plan() above was its warm-up
     with FlopCounterMode(display=False) as fc:
         decision()
     out["decision_gflop"] = fc.get_total_flops() / 1e9

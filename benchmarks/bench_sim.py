@@ -11,13 +11,18 @@ states are checked against the batched simulator's.
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from flowmo.config import REPO_ROOT, load
 from flowmo.sim import BOATS, FLOW_FAMILIES, MORPHOLOGIES, PARAM_NAMES, Dynamics, make_flow, sample_vehicle
 from flowmo.sim.flows import FAMILIES, prepare
+
+sys.path.insert(0, str(Path(__file__).parent))
+from baseline import best_of  # noqa: E402
 
 
 def loop_rollout(boat, params, flow, s0, actions, dt, substeps):
@@ -85,11 +90,8 @@ def main():
 
     boats, params, flows, s0, actions = problem(args.vehicles, args.steps)
     dyn = Dynamics(boats, params, flows, dt, sub)
-    best = np.inf
-    for _ in range(args.repeats):
-        t = time.perf_counter()
-        batched = dyn.rollout(s0, actions)
-        best = min(best, time.perf_counter() - t)
+    batched = dyn.rollout(s0, actions)
+    best = best_of(lambda: dyn.rollout(s0, actions), args.repeats, warmup=False)
     rate_b = args.vehicles * args.steps / best
     print(f"batched : {args.vehicles} vehicles x {args.steps} steps in {best:.3f} s = {rate_b:,.0f} vehicle-steps/s")
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
+from flowmo import stats as _stats
 from flowmo.config import REPO_ROOT, default_config
 from flowmo.device import REQUIRE_CUDA_VARIABLE
 
@@ -211,8 +212,8 @@ def rng():
     return np.random.default_rng(12345)
 
 
-#: float32's unit roundoff, 2^-24: the largest relative error of one correctly rounded operation.
-UNIT_ROUNDOFF_32 = 2.0 ** -24
+#: float32's unit roundoff, 2^-24 (flowmo.stats): the largest relative error of one correctly rounded operation.
+UNIT_ROUNDOFF_32 = _stats.UNIT_ROUNDOFF_32
 
 
 def _flat64(x) -> np.ndarray:
@@ -376,3 +377,18 @@ def planner_settings_with(**budget):
     from flowmo.plan.cell import planner_settings
 
     return planner_settings({**default_config()["plan"]["planner"], **budget})[0]
+
+
+def workflow_rules() -> dict[str, set[str]]:
+    """The rule names each workflow/rules/<stage>.smk (and the Snakefile) defines, read from its text: ``rule
+    NAME:``, and for a file with an anonymous ``rule:`` (named by ``name:``), the stage names its shapes give
+    (``stage="NAME"``)."""
+    out = {}
+    for path in [*sorted((REPO_ROOT / "workflow" / "rules").glob("*.smk")), REPO_ROOT / "workflow" / "Snakefile"]:
+        text = path.read_text()
+        names = set(re.findall(r"^ *rule (\w+):", text, re.M))
+        if re.search(r"^rule:$", text, re.M):
+            names |= set(re.findall(r'^\s+stage="(\w+)"', text, re.M))
+        out[path.stem] = names
+    return out
+

@@ -1,7 +1,8 @@
 """Every `snakemake` command the documentation writes runs as written.
 
 The collector reads each command from the README, docs/, the other Markdown files, the Snakefile's and rule
-files' comments, the config files' and profiles' comment headers and the benchmarks' docstrings: fenced code
+files' comments, the config files' and profiles' comment headers, the benchmarks', studies' and tools'
+docstrings: fenced code
 blocks, inline code spans (`...`, also across a line break) and comment lines that begin with a command, with
 a `.venv/bin/snakemake`, a plain `snakemake` or a `python -m snakemake` in front, shell quoting, `&&` chains,
 trailing `# comments` and `\\` line continuations read as a shell reads them. Placeholders are replaced from
@@ -36,6 +37,7 @@ from flowmo.config import REPO_ROOT, load
 #: Where the commands are written, as globs relative to the repository root. Markdown-like files are read
 #: for code blocks and code spans; the others (``COMMENTED``) for their full-line `#` comments.
 SOURCES = ("README.md", "ARCHITECTURE.md", "docs/*.md", "paper/*.md", "figures/README.md", "benchmarks/*.py",
+           "benchmarks/*.md", "studies/*.md", "studies/*/*.md", "studies/*/*.py", "src/flowmo/tools/*.py",
            "workflow/Snakefile", "workflow/rules/*.smk", "config/*.yaml", "profiles/*/config.yaml",
            "workflow/profiles/*/config.yaml")
 COMMENTED = (".yaml", ".smk", "Snakefile")
@@ -410,8 +412,9 @@ def test_collector_refuses_to_drop_an_unknown_placeholder(tmp_path):
 
 
 def test_collector_finds_the_readme_commands_and_the_profiles_table():
-    """The README's first command, each row of its profiles table, and in every source at least as many
-    commands as a crude search for `snakemake` followed by an option, `all` or a path sees."""
+    """The README's first command and its profiles' commands, each row of the profiles table (docs/usage.md),
+    and in every source at least as many commands as a crude search for `snakemake` followed by an option, `all`
+    or a path sees."""
     readme = REPO_ROOT / "README.md"
     text = readme.read_text()
     from_readme = {c.argv for c in DOCUMENTED if any(w.startswith("README.md:") for w in c.written)}
@@ -422,15 +425,22 @@ def test_collector_finds_the_readme_commands_and_the_profiles_table():
     for line in run:
         assert tuple(line.split("#")[0].split("snakemake", 1)[1].split()) in from_readme, line
 
-    table = text.split("## Profiles", 1)[1].split("\n## ", 1)[0]
-    rows = [r for r in table.split("\n") if r.startswith("|")][2:]
-    assert rows, "the README has a profiles table"
+    profiles = text.split("## Profiles", 1)[1].split("\n## ", 1)[0].split("```", 2)[1]
+    for line in (line for line in profiles.split("\n") if "snakemake" in line):
+        assert tuple(line.split("#")[0].split("snakemake", 1)[1].split()) in from_readme, line
+
+    usage = (REPO_ROOT / "docs" / "usage.md").read_text()
+    from_usage = {c.argv for c in DOCUMENTED if any(w.startswith("docs/usage.md:") for w in c.written)}
+    section = usage.split("\n## Profiles\n", 1)[1].split("\n## ", 1)[0]
+    table = section.split("\n|", 1)[1].split("\n\n", 1)[0]  # the first table: each profile's command
+    rows = [r for r in ("|" + table).split("\n") if r.startswith("|")][2:]
+    assert rows, "docs/usage.md has a profiles table"
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
         spans = [s for s in re.findall(r"`([^`]+)`", cells[1]) if "snakemake" in s]
         assert spans, f"the profiles table's row {cells[0]!r} gives no snakemake command: {cells[1]!r}"
         for span in spans:
-            assert tuple(span.split("snakemake", 1)[1].split()) in from_readme, span
+            assert tuple(span.split("snakemake", 1)[1].split()) in from_usage, span
 
     crude = re.compile(r"(?<![\w-])snakemake\s+(?:--?[a-z]|all\b|[\w.<>{}-]+/)")
     for path in source_files():

@@ -1,15 +1,15 @@
-"""A run's summaries beside a reference's (flowmo.compare, benchmarks/compare_runs.py), on planted summary folders:
+"""A run's summaries beside a reference's (flowmo.compare, `flowmo compare`), on planted summary folders:
 each written by the results' own writers (the prediction table by ``gather_prediction``, the planning summary by
 ``summarize`` from planted cell CSVs, the claims CSV in ``flowmo.claims.report``'s columns), so every value, and
 so every mark, is known. No workflow run."""
 
 import json
-import sys
 
 import pytest
 
 import flowmo.compare as cmp
 from flowmo.claims.report import COLUMNS as CLAIMS_COLUMNS
+from flowmo.cli import main as flowmo
 from flowmo.compare import (
     CLAIMS,
     COLUMNS,
@@ -33,8 +33,10 @@ from flowmo.io import write_csv
 from flowmo.manifest import FORMAT, manifest_text
 from flowmo.plan.cell import CSV_COLUMNS, SUMMARY_COLUMNS, summarize
 
-sys.path.insert(0, str(REPO_ROOT / "benchmarks"))
-import compare_runs  # noqa: E402
+
+def compare_runs(*argv) -> int:
+    """`flowmo compare ARGV...`'s exit status."""
+    return flowmo(["compare", *argv])
 
 H = 60
 PLANTED_MODELS = ("flowmo", "lewm")
@@ -362,37 +364,37 @@ def test_save_reference_checks_every_file_before_copying_any(reference, tmp_path
         save_reference(reference, reference)
 
 
-# ---- benchmarks/compare_runs.py ---------------------------------------------------------------------------------
+# ---- flowmo compare --------------------------------------------------------------------------------------------
 
-def test_compare_runs_exits_2_naming_a_missing_summary(reference, tmp_path, capsys):
+def test_flowmo_compare_exits_2_naming_a_missing_summary(reference, tmp_path, capsys):
     run = planted_run(tmp_path / "run")
     (run / PLANNING).unlink()
-    assert compare_runs.main([str(reference), str(run)]) == 2
+    assert compare_runs(str(reference), str(run)) == 2
     out = capsys.readouterr()
-    assert out.err.startswith("compare_runs: error: ") and str(run / PLANNING) in out.err and not out.out
-    assert compare_runs.main(["--save", str(tmp_path / "saved"), str(run)]) == 2
+    assert out.err.startswith("flowmo compare: error: ") and str(run / PLANNING) in out.err and not out.out
+    assert compare_runs("--save", str(tmp_path / "saved"), str(run)) == 2
     assert str(run / PLANNING) in capsys.readouterr().err and not (tmp_path / "saved").exists()
 
 
-def test_compare_runs_exits_0_whatever_the_marks_and_prints_only_them_with_marked(reference, tmp_path, capsys):
+def test_flowmo_compare_exits_0_whatever_the_marks_and_prints_only_them_with_marked(reference, tmp_path, capsys):
     run = planted_run(tmp_path / "run", **CHANGES["prediction"][0])
-    assert compare_runs.main([str(reference), str(run)]) == 0
+    assert compare_runs(str(reference), str(run)) == 0
     full = capsys.readouterr().out.splitlines()
     assert [line.split(": ", 1)[0] for line in marked_lines(full)] == [f"  {MARK} flowmo  position@20  [m]"]
     # each folder holds plan/episodes.csv: lewm's exact McNemar test against FlowMo-WM on the same episodes
     assert f"{reference}: exact McNemar test against FlowMo-WM on the same episodes " \
            "(method-only / FlowMo-WM-only wins)" in full
-    assert compare_runs.main([str(reference), str(run), "--marked"]) == 0
+    assert compare_runs(str(reference), str(run), "--marked") == 0
     only = capsys.readouterr().out.splitlines()
     assert value_lines(only) == marked_lines(full)
 
 
-def test_compare_runs_save_writes_a_reference_that_compares_equal(reference, tmp_path, capsys):
+def test_flowmo_compare_save_writes_a_reference_that_compares_equal(reference, tmp_path, capsys):
     dest = tmp_path / "reference-saved" / "test"
-    assert compare_runs.main(["--save", str(dest), str(reference)]) == 0
+    assert compare_runs("--save", str(dest), str(reference)) == 0
     out = capsys.readouterr().out.splitlines()
     assert [line.split(":", 1)[0] for line in out] == [str(dest / rel) for rel in REFERENCE_FILES]
-    assert compare_runs.main([str(dest), str(reference), "--marked"]) == 0
+    assert compare_runs(str(dest), str(reference), "--marked") == 0
     lines = capsys.readouterr().out.splitlines()
     assert not marked_lines(lines) and counts(lines).startswith("marked: prediction 0 of 240;")
     assert json.loads((dest / MANIFEST).read_text()) == planted_manifest()

@@ -1,7 +1,7 @@
 """Device tests: what runs on a CUDA device agrees with the CPU (batches, a training step, evaluation).
 
 They run where CUDA is available, and on the CPU when ``FLOWMO_CHECK_DEVICE=cpu`` (as
-``benchmarks/device_check.sh --cpu --tiny`` sets it, inside the suite): then the device-side batch
+``flowmo device-check --cpu --tiny`` sets it, inside the suite): then the device-side batch
 assembly (``WindowBatcher(gather_on_device=True)``) runs with torch on the CPU against the numpy path.
 """
 

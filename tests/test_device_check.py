@@ -1,4 +1,5 @@
-"""The device check (benchmarks/device_check.sh) runs end to end on CPU at tiny sizes and writes its summary."""
+"""The device check (`flowmo device-check`) runs end to end on CPU at tiny sizes and writes its summary, as a GPU
+machine's stock Python runs it: the package read from src/, nothing installed."""
 
 import json
 import os
@@ -11,14 +12,12 @@ import torch
 from flowmo.config import REPO_ROOT
 from flowmo.names import BOATS, FLOW_FAMILIES, MODELS, TASKS
 
-SCRIPT = REPO_ROOT / "benchmarks" / "device_check.sh"
-
 
 def run(*args, tmp_path):
-    env = dict(os.environ, PYTHON=sys.executable)
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT / "src"), PYTHONUNBUFFERED="1")
     env.pop("OUT", None)
-    return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True, env=env, cwd=tmp_path,
-                          timeout=600)
+    return subprocess.run([sys.executable, "-m", "flowmo", "device-check", *args], capture_output=True, text=True,
+                          env=env, cwd=tmp_path, timeout=600)
 
 
 @pytest.mark.pipeline
@@ -47,8 +46,7 @@ def test_the_device_check_runs_on_cpu_at_tiny_sizes(tmp_path):
 
 
 def test_longest_first_scheduling_of_gpu_jobs():
-    sys.path.insert(0, str(REPO_ROOT / "benchmarks"))
-    from device_check import longest_first
+    from flowmo.tools.device_check import longest_first
 
     assert longest_first([3, 3, 2, 2, 2], 2) == 7  # longest first: 3+2+2 and 3+2 (the best split is 6)
     assert longest_first([5, 1, 1], 1) == 7 and longest_first([5, 1, 1], 3) == 5
@@ -57,4 +55,4 @@ def test_longest_first_scheduling_of_gpu_jobs():
 @pytest.mark.skipif(torch.cuda.is_available(), reason="a CUDA device is present")
 def test_the_device_check_refuses_to_run_on_a_machine_without_cuda_unless_told_cpu(tmp_path):
     proc = run("--tiny", tmp_path=tmp_path)
-    assert proc.returncode != 0 and "no CUDA device here; run with --cpu" in proc.stderr
+    assert proc.returncode == 2 and "flowmo device-check: error: no CUDA device here; run with --cpu" in proc.stderr

@@ -154,11 +154,9 @@ def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(slurm_tools,
 def test_the_cluster_and_gpu_profiles_name_only_the_workflows_rules():
     """A rule named in a profile's groups, threads or resources that the workflow lacks would be ignored without
     a word (its jobs left ungrouped, at the default threads): every name is one of the rule files' rules."""
-    import re
+    from conftest import workflow_rules
 
-    rules = {name for smk in (REPO_ROOT / "workflow").rglob("*.smk") for name in
-             re.findall(r"^ *rule (\w+):", smk.read_text(), re.M)}
-    rules |= set(re.findall(r"^rule (\w+):", (REPO_ROOT / "workflow" / "Snakefile").read_text(), re.M))
+    rules = set().union(*workflow_rules().values())
     assert {"figure", "table", "table_of_csv", "train", "plan_cell_learned", "plan_cells_learned"} <= rules
     for name in ("slurm", "gpu"):
         prof = yaml.safe_load((REPO_ROOT / "profiles" / name / "config.yaml").read_text())

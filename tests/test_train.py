@@ -183,7 +183,7 @@ def test_training_is_deterministic(cfg, data_dir, tmp_path):
 
 
 def test_a_longer_runs_model_at_n_steps_is_the_n_step_run_under_a_constant_rate(cfg, data_dir, tmp_path):
-    """What the recipe study's snapshots rely on (benchmarks/train_recipes.py): with no warm-up and no decay
+    """What the recipe study's snapshots rely on (studies/recipe/train_recipes.py): with no warm-up and no decay
     the first n steps of a longer run are the n-step run, and ``model_record`` writes it as that run does."""
     from flowmo.checkpoints import fingerprint, save
     from flowmo.data import load_dataset

@@ -14,6 +14,9 @@ For example::
     flowmo inspect-dataset --in dataset=results/data/test
 
 A function that returns text (a summary line) has it printed.
+
+Beside the stages, the tools for a person (``flowmo.tools.TOOLS``: ``flowmo compare``, ``flowmo time-split``,
+``flowmo calibrate-los``, ``flowmo device-check``), each with its own options (``flowmo VERB --help``).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import sys
 from flowmo.config import RUN_CONFIG_VARIABLE
 from flowmo.errors import FlowmoError
 from flowmo.stages import IDENTITIES, STAGES, job_config
+from flowmo.tools import TOOLS
 
 
 class UsageError(FlowmoError, ValueError):
@@ -122,10 +126,31 @@ def parser() -> argparse.ArgumentParser:
                            help="YAML profile; repeat to merge in order (config/config.yaml first)")
         if st.torch:
             p.add_argument("--threads", type=int, help="torch threads (the rule's `threads`)")
+    for verb, (_, help_text) in TOOLS.items():  # listed here; parsed by the tool's own parser (tool_parser)
+        sub.add_parser(verb, help=help_text, add_help=False)
     return top
 
 
+def tool_parser(verb: str):
+    """A tool's parser and module: imported only when the tool runs, so its heavy imports cost the stages
+    nothing."""
+    module = importlib.import_module(TOOLS[verb][0])
+    p = argparse.ArgumentParser(prog=f"flowmo {verb}", description=module.__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    module.add_arguments(p)
+    return p, module
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in TOOLS:
+        p, module = tool_parser(argv[0])
+        args = p.parse_args(argv[1:])
+        try:
+            return module.main(args)
+        except FlowmoError as e:
+            print(f"flowmo {argv[0]}: error: {e}", file=sys.stderr)
+            return 2
     args = parser().parse_args(argv)
     try:
         run(args.stage, args)

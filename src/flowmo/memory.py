@@ -6,7 +6,7 @@ Three things, used by training, evaluation, probes and planning alike:
   CPU, the free memory of the CUDA device);
 * ``training_frame_bytes(size, channels)``: what one distinct frame costs in a training step, forward and
   backward (the encoder's activations kept for the backward pass dominate a step; measured against the
-  paper profile's steps in ``benchmarks/paper_scale.py``, PROTOCOL section 19);
+  paper profile's steps in ``studies/paper_scale/paper_scale.py``, PROTOCOL section 19);
 * ``in_chunks(fn, n, chunk, stage, setting)``: ``fn`` over consecutive slices of ``chunk`` items, halving
   the slices after an out-of-memory error and going on from the slice that failed; at one item it stops
   with an ``OutOfMemory`` error that names the stage and the setting to lower, never a bare traceback.

@@ -50,7 +50,7 @@ TASKS = ("reach", "station_keeping", "square", "zigzag")
 #: The dataset splits.
 SPLITS = ("train", "test")
 #: The validation split: drawn like the test split under its own seeds, for choosing a recipe (never
-#: trained on, never reported; ``benchmarks/select_recipe.py``, paper/PROTOCOL.md section 18).
+#: trained on, never reported; ``studies/recipe/select_recipe.py``, paper/PROTOCOL.md section 18).
 VALIDATION = "validation"
 #: Frames of history a window carries: o_{t-31..t} (the paper's 32).
 HISTORY = 32

@@ -30,6 +30,10 @@ import numpy as np
 
 from flowmo.seeding import rng_for
 
+#: float32's unit roundoff, 2^-24: the scale of the suite's float32 agreement rule (PROTOCOL 20) and of the
+#: benchmarks' agreement counts.
+UNIT_ROUNDOFF_32 = 2.0 ** -24
+
 Z95 = 1.959963984540054
 
 

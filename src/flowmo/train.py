@@ -239,7 +239,7 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     ``data``; write ``model_file`` and its ``metrics`` CSV atomically.
 
     Resume checkpoints go to the folder ``checkpoints``. ``on_step(done, net)``, if given, is called after
-    every ``every``-th step and the last (``benchmarks/learning_curves.py`` scores held-out windows there);
+    every ``every``-th step and the last (``studies/perception/learning_curves.py`` scores held-out windows there);
     it must leave the network in training mode and the torch generator as it found it.
     """
     name = model  # the model's name; ``net`` is the network

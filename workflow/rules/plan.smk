@@ -3,61 +3,57 @@
 # learned cell runs once per training seed (its {seed_dir}); a LOS cell, which no training touches, once.
 
 
-# A learned cell: one job per cell, or (plan.group_flows) one job per (method, boat, task) that plans the cells of
-# every family of plan.flows together in lock-step and writes each cell's own files.
-if not config["plan"]["group_flows"]:
-
-    rule plan_cell_learned:
-        input:
-            model="{seed_dir}/models/{method}.pt",
-        output:
-            csv=f"{{seed_dir}}/plan/{PLAN_CELL}.csv",
-            trajectories=f"{{seed_dir}}/plan/{PLAN_CELL}.trajectories.npz",
-        log:
-            f"{{seed_dir}}/logs/plan/{PLAN_CELL}.log",
-        benchmark:
-            f"{{seed_dir}}/benchmarks/plan/{PLAN_CELL}.tsv"
-        wildcard_constraints:
-            method="|".join(MODELS),
-        conda:
-            CONDA_ENV
-        threads: 1
-        resources:
-            gpu=1,
-        params:
-            cfg=job("plan_cell_learned"),
-        shell:
-            "flowmo plan-cell-learned --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
-            "--flow {wildcards.flow} --in model_file={input.model} --out csv={output.csv} "
-            "--out trajectories={output.trajectories} --threads {threads} > {log} 2>&1"
-
+# A learned cell: one job per cell (plan_cell_learned), or, with plan.group_flows, one job per (method, boat, task)
+# that plans the cells of every family of plan.flows together in lock-step and writes each cell's own files
+# (plan_cells_learned). One rule of either shape: the shapes differ in their job's unit, outputs and call only.
+if config["plan"]["group_flows"]:
+    LEARNED = dict(
+        stage="plan_cells_learned",
+        unit="{method}/{boat}/{task}",
+        flows=config["plan"]["flows"],
+        flow_arg="",
+        outputs="--out cells={params.cells}",
+        params=dict(cells="{seed_dir}/plan/{method}/{boat}/{task}"),
+    )
 else:
+    LEARNED = dict(
+        stage="plan_cell_learned",
+        unit=PLAN_CELL,
+        flows=["{flow}"],
+        flow_arg=" --flow {wildcards.flow}",
+        outputs="--out csv={output.csv} --out trajectories={output.trajectories}",
+        params={},
+    )
 
-    rule plan_cells_learned:
-        input:
-            model="{seed_dir}/models/{method}.pt",
-        output:
-            csv=expand("{{seed_dir}}/plan/{{method}}/{{boat}}/{{task}}/{flow}.csv", flow=config["plan"]["flows"]),
-            trajectories=expand(
-                "{{seed_dir}}/plan/{{method}}/{{boat}}/{{task}}/{flow}.trajectories.npz", flow=config["plan"]["flows"]
-            ),
-        log:
-            "{seed_dir}/logs/plan/{method}/{boat}/{task}.log",
-        benchmark:
-            "{seed_dir}/benchmarks/plan/{method}/{boat}/{task}.tsv"
-        wildcard_constraints:
-            method="|".join(MODELS),
-        conda:
-            CONDA_ENV
-        threads: 1
-        resources:
-            gpu=1,
-        params:
-            cfg=job("plan_cells_learned"),
-            cells="{seed_dir}/plan/{method}/{boat}/{task}",
-        shell:
-            "flowmo plan-cells-learned --method {wildcards.method} --boat {wildcards.boat} --task {wildcards.task} "
-            "--in model_file={input.model} --out cells={params.cells} --threads {threads} > {log} 2>&1"
+
+rule:
+    name:
+        LEARNED["stage"]
+    input:
+        model="{seed_dir}/models/{method}.pt",
+    output:
+        csv=expand("{{seed_dir}}/plan/{{method}}/{{boat}}/{{task}}/{flow}.csv", flow=LEARNED["flows"]),
+        trajectories=expand(
+            "{{seed_dir}}/plan/{{method}}/{{boat}}/{{task}}/{flow}.trajectories.npz", flow=LEARNED["flows"]
+        ),
+    log:
+        f"{{seed_dir}}/logs/plan/{LEARNED['unit']}.log",
+    benchmark:
+        f"{{seed_dir}}/benchmarks/plan/{LEARNED['unit']}.tsv"
+    wildcard_constraints:
+        method="|".join(MODELS),
+    conda:
+        CONDA_ENV
+    threads: 1
+    resources:
+        gpu=1,
+    params:
+        **LEARNED["params"],
+        cfg=job(LEARNED["stage"]),
+    shell:
+        f"flowmo {LEARNED['stage'].replace('_', '-')} --method {{wildcards.method}} --boat {{wildcards.boat}} "
+        f"--task {{wildcards.task}}{LEARNED['flow_arg']} --in model_file={{input.model}} {LEARNED['outputs']} "
+        "--threads {threads} > {log} 2>&1"
 
 
 rule plan_cell_los:

@@ -4,7 +4,7 @@ Left: success of the eight LOS entries (four controllers x two boats) as reprodu
 intervals, beside the paper's value.  Right: the twin's success against flow strength (the flow's peak
 speed over the boat's still-water top speed), one line per controller, with its intervals.  Reads the
 calibration CSV (``results/plan/los_calibration.csv`` from the grid's LOS cells, or the one
-``benchmarks/calibrate_los.py`` writes).
+``flowmo calibrate-los`` writes).
 """
 
 from __future__ import annotations

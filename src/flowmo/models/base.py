@@ -19,6 +19,17 @@ from torch import nn
 from flowmo.names import CONTEXTS
 
 
+def state_parts(state) -> tuple:
+    """A model state's tensors in order: a model's latent state is one tensor (B, ...) or a tuple of them
+    (FlowMo-WM's ``(z, c)``, PlaNet/RSSM's deterministic and stochastic parts), each with the batch first."""
+    return state if isinstance(state, tuple) else (state,)
+
+
+def map_state(fn, state):
+    """``fn`` applied to each tensor of a model state, in the state's own shape (a tensor, or a tuple)."""
+    return tuple(fn(s) for s in state) if isinstance(state, tuple) else fn(state)
+
+
 class WorldModel(nn.Module):
     offsets: tuple[int, ...] = (0,)
 

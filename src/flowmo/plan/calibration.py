@@ -5,7 +5,7 @@ failure against flow strength (``write_failure_by_strength``).
 An episode's flow strength is the flow's peak speed over the workspace divided by the boat's still-water
 top speed.  ``calibration_rows`` reduces one controller's episodes on one boat to rows of
 ``CALIBRATION_COLUMNS``; ``write_los_calibration`` does it for the grid's LOS cells (the workflow's
-``los_calibration`` stage, read by ``figures/los_calibration.pdf``), ``benchmarks/calibrate_los.py`` for
+``los_calibration`` stage, read by ``figures/los_calibration.pdf``), ``flowmo calibrate-los`` for
 episodes it runs itself at any count.
 """
 

@@ -44,7 +44,7 @@ def check_cell(method: str, boat: str, task: str, flow: str) -> None:
 
 
 #: The seed namespaces of a cell's episodes and of its planner's draws: the grid's, and the validation
-#: episodes' (``benchmarks/select_recipe.py``), which share no episode or draw with the grid.
+#: episodes' (``studies/recipe/select_recipe.py``), which share no episode or draw with the grid.
 EPISODES = {"grid": ("plan-episode", "planner"), "validation": ("plan-validation", "planner-validation")}
 
 

@@ -38,7 +38,7 @@ can push sideways.
 
 Velocities and yaw rate are estimated by differencing successive poses.  The
 gains were calibrated against the paper's LOS block (``paper/PROTOCOL.md``
-section 15, ``benchmarks/calibrate_los.py``); the details the paper does not
+section 15, ``flowmo calibrate-los``); the details the paper does not
 state and that shape its energy and steps are settings, ``plan.los``
 (``LOSSettings``), each the same for every controller of a boat.
 """

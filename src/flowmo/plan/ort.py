@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from flowmo.errors import FlowmoError
+from flowmo.models.base import state_parts
 
 ROLLOUTS = ("torch", "onnxruntime")
 
@@ -35,10 +36,6 @@ def _onnxruntime():
                            f"({e}); `bash install.sh` installs it from environment.lock, or set plan.rollout: "
                            f"torch") from e
     return onnxruntime
-
-
-def _parts(state) -> tuple:
-    return state if isinstance(state, tuple) else (state,)
 
 
 class _Poses(torch.nn.Module):
@@ -59,7 +56,7 @@ class OrtRollout:
 
     def __init__(self, model, state, fut: torch.Tensor, threads: int):
         ort = _onnxruntime()
-        parts = _parts(state)
+        parts = state_parts(state)
         self.horizon = int(fut.shape[1])
         self.names = [f"state{i}" for i in range(len(parts))] + ["candidates"]
         graph = io.BytesIO()
@@ -79,5 +76,5 @@ class OrtRollout:
         """The poses (B, H + 1, 4), float32, of candidates ``fut`` (B, H, 3) from ``state`` (B rows)."""
         if int(fut.shape[1]) != self.horizon:
             raise RolloutError(f"the traced rollout holds horizon {self.horizon}, not {int(fut.shape[1])}")
-        feed = {n: t.contiguous().numpy() for n, t in zip(self.names, (*_parts(state), fut)) if n in self.inputs}
+        feed = {n: t.contiguous().numpy() for n, t in zip(self.names, (*state_parts(state), fut)) if n in self.inputs}
         return self.session.run(None, feed)[0]

@@ -18,21 +18,19 @@ import numpy as np
 import torch
 
 from flowmo.memory import in_chunks
+from flowmo.models.base import map_state
 from flowmo.render import render
 from flowmo.windows import HISTORY
 
 
 def _rows(state, rows):
-    """The model state (a tensor, or a tuple of them) at ``rows`` (an index array or a slice)."""
-    if isinstance(state, tuple):
-        return tuple(_rows(s, rows) for s in state)
-    return state[rows]
+    """The model state at ``rows`` (an index array or a slice)."""
+    return map_state(lambda s: s[rows], state)
 
 
 def _repeat(state, n: int):
-    if isinstance(state, tuple):
-        return tuple(_repeat(s, n) for s in state)
-    return state.repeat_interleave(n, dim=0)
+    """The model state with each row repeated ``n`` times in place (a decision's candidates of one episode)."""
+    return map_state(lambda s: s.repeat_interleave(n, dim=0), state)
 
 
 class ModelPredictor:

@@ -13,9 +13,10 @@ the grid's own paired episodes of every (task, flow family) cell, and scores the
 
 Points are printed best first (feasible ones before the others), with each entry against the paper's, and
 written as one CSV row per (point, controller). Each point is an independent job (``--jobs`` processes, one
-numpy thread each).
+numpy thread each). The best points are then confirmed at the paper's 50 episodes per cell with
+``flowmo calibrate-los``.
 
-    .venv/bin/python benchmarks/search_los.py --boat triangle --episodes 10 \\
+    .venv/bin/python studies/los_calibration/search_los.py --boat triangle --episodes 10 \\
         --grid cruise=0.6,0.8,1.0 slow_radius=1.5,4 cross_track_sway=0,1,2 cross_track_damping=0,1
 """
 
@@ -24,12 +25,14 @@ from __future__ import annotations
 import argparse
 import itertools
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.io import write_csv
 from flowmo.names import FLOW_FAMILIES, LABELS, TASKS
 from flowmo.paper.values import TABLE1
@@ -37,6 +40,9 @@ from flowmo.plan.cell import grid_episodes
 from flowmo.plan.los import LOSSettings
 from flowmo.plan.runner import run_los
 from flowmo.stats import wilson
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import load_profiles, profile_option
 
 HONEST = ("pid_los", "noflow_los", "estimator_los")
 PER_BOAT = ("cruise", "slow_radius", "turn_limit")  # settings with a value per boat
@@ -104,12 +110,12 @@ def main():
     ap.add_argument("--boat", required=True, choices=("twin", "triangle"))
     ap.add_argument("--episodes", type=int, default=10, help="episodes per cell (the paper profile's: 50)")
     ap.add_argument("--grid", nargs="*", default=[], help="KEY=v1,v2,...: the grid's axes (default: the config)")
-    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
+    profile_option(ap)
     ap.add_argument("--jobs", type=int, default=2, help="points run at once, one process each")
     ap.add_argument("--out", default="results/calibration/search_los.csv")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    cfg = load([REPO_ROOT / "config/config.yaml", *args.profile])
+    cfg = load_profiles(args.profile)
     points = parse_grid(args.grid, args.boat)
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -3,8 +3,8 @@ they do not overlap.
 
 One run against another (a results tree, or the summaries ``--save`` kept of one), and those summaries kept:
 
-    .venv/bin/python benchmarks/compare_runs.py runs/before results
-    .venv/bin/python benchmarks/compare_runs.py --save runs/before results
+    .venv/bin/flowmo compare reference/default results
+    .venv/bin/flowmo compare --save runs/before results
 
 The comparison reads four summary files of each folder (``flowmo.compare.REFERENCE_FILES``): ``manifest.json``
 (the two runs' differences in commit, machine, versions and profile are printed first), ``eval/prediction.csv``
@@ -18,44 +18,36 @@ whole ``results/`` folders compare the same way (a change whose effect is the qu
 folder that holds ``plan/episodes.csv`` adds the exact McNemar test of each learned method against FlowMo-WM on
 the same episodes.
 
-Exit status 0 whatever the values (the script reports, it does not judge); 2, naming the file, when a summary
+Exit status 0 whatever the values (the tool reports, it does not judge); 2, naming the file, when a summary
 is missing or malformed.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from flowmo.compare import CompareError, compare, mcnemar_lines, read_run, save_reference
 
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("reference", type=Path, help="the reference: a folder --save wrote, or a whole results/ folder; "
                                                  "with --save, where to write it")
     ap.add_argument("run", type=Path, help="the run's results/ folder")
     ap.add_argument("--save", action="store_true", help="copy the run's summaries into REFERENCE instead")
     ap.add_argument("--horizons", type=int, nargs="+", default=[1, 20, 60], help="prediction horizons shown")
     ap.add_argument("--marked", action="store_true", help="only the values whose intervals do not overlap")
-    args = ap.parse_args(argv)
-    try:
-        if args.save:
-            for rel, size in save_reference(args.run, args.reference):
-                print(f"{args.reference / rel}: {size} bytes, from {args.run / rel}")
-            return 0
-        ref, run = read_run(args.reference), read_run(args.run)
-        print("\n".join(compare(ref, run, tuple(args.horizons), args.marked)))
-        for root in (args.reference, args.run):
-            lines = mcnemar_lines(root)
-            if lines:
-                print("\n" + "\n".join(lines))
-    except CompareError as e:
-        print(f"compare_runs: error: {e}", file=sys.stderr)
-        return 2
+
+
+def main(args) -> int:
+    from flowmo.compare import compare, mcnemar_lines, read_run, save_reference
+
+    if args.save:
+        for rel, size in save_reference(args.run, args.reference):
+            print(f"{args.reference / rel}: {size} bytes, from {args.run / rel}")
+        return 0
+    ref, run = read_run(args.reference), read_run(args.run)
+    print("\n".join(compare(ref, run, tuple(args.horizons), args.marked)))
+    for root in (args.reference, args.run):
+        lines = mcnemar_lines(root)
+        if lines:
+            print("\n" + "\n".join(lines))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
-"""Flow magnitudes against the boats' top speeds (the ratio written into paper/PROTOCOL.md).
+"""Flow magnitudes against the boats' top speeds (the ratio written into paper/PROTOCOL.md, section 4).
 
-    python benchmarks/flow_magnitudes.py [--instances 200]
+    .venv/bin/python studies/flow_magnitudes/flow_magnitudes.py [--instances 200]
 
 For every family: median and maximum of the peak speed over the workspace and
 the median of the workspace-mean speed, over random instances, and the same

@@ -5,10 +5,10 @@ The reference for the world models' learning curves (PROTOCOL section 18): the s
 of single frames, drawn at uniform random poses in the workspace, either boat. Prints the held-out position
 error [m] and heading error [rad] (means over 1,024 fixed frames) every ``--every`` steps, and the time.
 
-    .venv/bin/python benchmarks/perception.py                            # 32 px, lr 3e-4, as the default
-    .venv/bin/python benchmarks/perception.py --hull-scale 4             # the hull drawn 4x its size
-    .venv/bin/python benchmarks/perception.py --size 24 --hull-scale auto   # as many pixels as at 160 px
-    .venv/bin/python benchmarks/perception.py --size 64 --lr 1e-3 --warmup 100 --decay cosine
+    .venv/bin/python studies/perception/perception.py                    # 32 px, lr 3e-4, as the default
+    .venv/bin/python studies/perception/perception.py --hull-scale 4     # the hull drawn 4x its size
+    .venv/bin/python studies/perception/perception.py --size 24 --hull-scale auto   # the pixels of 160 px
+    .venv/bin/python studies/perception/perception.py --size 64 --lr 1e-3 --warmup 100 --decay cosine
 """
 
 from __future__ import annotations

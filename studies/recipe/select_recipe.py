@@ -1,6 +1,6 @@
 """The default recipe's selection (PROTOCOL 18): candidates scored on validation data alone (by hand).
 
-Three steps, each writing under ``--work``:
+Four steps, each writing under ``--work`` or reading what the others wrote there:
 
 - ``predict FILE...``: each model file's open-loop error on the validation split (drawn like the test split
   from seeds of its own, ``flowmo.names.VALIDATION``; generated once into ``--work/validation``), on
@@ -13,37 +13,37 @@ Three steps, each writing under ``--work``:
   (the four models' files of one batch and step count, each planned), printed and written to ``report.md``;
   files scored but not planned are the learning curves' points.
 - ``replanning --replan-every 10 --replan-every 5``: two replanning intervals' validation planning at the
-  baseline's models, paired (PROTOCOL 16's rule).
+  baseline's models (each planned first by ``plan`` at that interval), paired (PROTOCOL 16's rule).
 
-Model files are named ``<model>-b<batch>-s<steps>.pt`` (``benchmarks/train_recipes.py``).
+Model files are named ``<model>-b<batch>-s<steps>.pt`` (``studies/recipe/train_recipes.py``). The CSVs are
+read back by column name.
 
-    .venv/bin/python benchmarks/select_recipe.py --work /tmp/select predict /tmp/recipes/*.pt
-    .venv/bin/python benchmarks/select_recipe.py --work /tmp/select [--replan-every 5] plan /tmp/recipes/*-s1600.pt
-    .venv/bin/python benchmarks/select_recipe.py --work /tmp/select report
+    .venv/bin/python studies/recipe/select_recipe.py --work /tmp/select predict /tmp/recipes/*.pt
+    .venv/bin/python studies/recipe/select_recipe.py --work /tmp/select [--replan-every 5] plan /tmp/recipes/*-s1600.pt
+    .venv/bin/python studies/recipe/select_recipe.py --work /tmp/select report
+    .venv/bin/python studies/recipe/select_recipe.py --work /tmp/select replanning --replan-every 10 --replan-every 5
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from flowmo.config import REPO_ROOT, load
-from flowmo.io import read_csv_rows, write_csv
+from flowmo.io import write_csv
 from flowmo.names import BOATS, MODELS, VALIDATION
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import load_profiles, profile_option, read_rows
 
 NAME = re.compile(r"^(?P<model>[a-z0-9]+)-b(?P<batch>\d+)-s(?P<steps>\d+)$")
 PREDICT_COLUMNS = ("model", "batch", "steps", "pos1", "pos20", "pos20_lo", "pos20_hi", "pos60", "heading1",
                    "heading1_lo", "heading1_hi")
 PLAN_COLUMNS = ("model", "batch", "steps", "boat", "task", "flow", "episode", "success", "final_distance")
-
-
-def _rows(path) -> list[list[str]]:
-    header, rows = read_csv_rows(path, SystemExit)
-    return [[r[c] for c in header] for r in rows]
 
 
 def parse(path) -> dict:
@@ -74,7 +74,8 @@ def predict(cfg: dict, work: Path, files) -> None:
     batcher = WindowBatcher.for_config(ds, cfg, "cpu")
     chunk = int(cfg["eval"]["batch"])
     out = work / "predict.csv"
-    rows = {tuple(r[:3]): r for r in (_rows(out) if out.exists() else [])}
+    rows = {(r["model"], r["batch"], r["steps"]): [r[c] for c in PREDICT_COLUMNS]
+            for r in (read_rows(out, PREDICT_COLUMNS) if out.exists() else [])}
     for f in files:
         ident = parse(f)
         t0 = time.perf_counter()
@@ -106,38 +107,42 @@ def plan(cfg: dict, work: Path, files, episodes: int, replan_every: int | None) 
     cfg["plan"]["planner"]["replan_every"] = replan_every
     for f in files:
         ident = parse(f)
-        t0, rows = time.perf_counter(), []
+        t0, rows, won = time.perf_counter(), [], {b: [] for b in BOATS}
         for boat in BOATS:
             for task in cfg["plan"]["tasks"]:
                 res = run_learned_cells(cfg, ident["model"], boat, task, cfg["plan"]["flows"], f, log=lambda *a: None,
                                         n=episodes, episodes="validation")
                 for flow in cfg["plan"]["flows"]:
                     r = res[flow]
+                    won[boat] += [int(x) for x in r["success"]]
                     rows += [[ident["model"], ident["batch"], ident["steps"], boat, task, flow, i,
                               int(r["success"][i]), f"{r['final_distance'][i]:.4f}"] for i in range(len(r["success"]))]
         write_csv(plan_file(work, Path(f).stem, replan_every, default), PLAN_COLUMNS, rows)
-        s = np.array([r[7] for r in rows])
-        by_boat = ", ".join(f"{b} {int(sum(r[7] for r in rows if r[3] == b))}/{sum(r[3] == b for r in rows)}"
-                            for b in BOATS)
-        print(f"{Path(f).stem}: validation planning, replanning every {replan_every}: {int(s.sum())}/{len(s)} "
-              f"({by_boat}; "
+        by_boat = ", ".join(f"{b} {sum(won[b])}/{len(won[b])}" for b in BOATS)
+        print(f"{Path(f).stem}: validation planning, replanning every {replan_every}: "
+              f"{sum(map(sum, won.values()))}/{sum(map(len, won.values()))} ({by_boat}; "
               f"{time.perf_counter() - t0:.0f} s)", flush=True)
+
+
+def successes(path) -> np.ndarray:
+    """The success column of a ``plan`` CSV, episode by episode in the file's order (the pairing)."""
+    return np.array([int(r["success"]) for r in read_rows(path, PLAN_COLUMNS)])
 
 
 def report(work: Path, base: tuple[int, int]) -> str:
     """The rule of PROTOCOL 18 over every complete candidate; the report's text."""
     from flowmo.stats import mcnemar
 
-    pred = {(r[0], int(r[1]), int(r[2])): r for r in _rows(work / "predict.csv")}
+    pred = {(r["model"], int(r["batch"]), int(r["steps"])): r for r in read_rows(work / "predict.csv", PREDICT_COLUMNS)}
     recipes = sorted({k[1:] for k in pred if all((m, *k[1:]) in pred for m in MODELS)})
     if base not in recipes:
         raise SystemExit(f"the baseline recipe (batch {base[0]}, {base[1]} steps) lacks a model's prediction")
 
     def success(model, recipe):
         path = work / f"plan-{model}-b{recipe[0]}-s{recipe[1]}.csv"
-        return np.array([int(r[7]) for r in _rows(path)]) if path.exists() else None
+        return successes(path) if path.exists() else None
 
-    base_mean = np.mean([float(pred[(m, *base)][4]) for m in MODELS])
+    base_mean = np.mean([float(pred[(m, *base)]["pos20"]) for m in MODELS])
     base_plan = np.concatenate([success(m, base) for m in MODELS])
     lines = ["| batch | steps | samples | " + " | ".join(f"{m} pos@20" for m in MODELS)
              + " | mean pos@20 | change | validation planning | McNemar p | passes |",
@@ -145,9 +150,9 @@ def report(work: Path, base: tuple[int, int]) -> str:
     passing = []
     for recipe in recipes:
         cols = [pred[(m, *recipe)] for m in MODELS]
-        mean = np.mean([float(c[4]) for c in cols])
+        mean = np.mean([float(c["pos20"]) for c in cols])
         change = mean / base_mean - 1
-        rises = [m for m, c in zip(MODELS, cols) if float(c[4]) > float(pred[(m, *base)][6])]
+        rises = [m for m, c in zip(MODELS, cols) if float(c["pos20"]) > float(pred[(m, *base)]["pos20_hi"])]
         plans = [success(m, recipe) for m in MODELS]
         if any(p is None for p in plans):
             verdict, test, plan_text = "a learning-curve point, not a candidate", None, "not planned"
@@ -163,7 +168,8 @@ def report(work: Path, base: tuple[int, int]) -> str:
             if ok and recipe != base:
                 passing.append((mean, recipe[0] * recipe[1], recipe))
         lines.append(f"| {recipe[0]} | {recipe[1]} | {recipe[0] * recipe[1]:,} | "
-                     + " | ".join(f"{float(c[4]):.3f} [{float(c[5]):.3f}, {float(c[6]):.3f}]" for c in cols)
+                     + " | ".join(f"{float(c['pos20']):.3f} [{float(c['pos20_lo']):.3f}, {float(c['pos20_hi']):.3f}]"
+                                  for c in cols)
                      + f" | {mean:.3f} | {change:+.1%} | {plan_text} | "
                      + (f"{test['p']:.2f}" if test else "") + f" | {verdict} |")
     if passing:
@@ -187,7 +193,7 @@ def replanning(work: Path, recipe: tuple[int, int], every: tuple[int, int], defa
     pooled = [[], []]
     for m in MODELS:
         stem = f"{m}-b{recipe[0]}-s{recipe[1]}"
-        s = [np.array([int(r[7]) for r in _rows(plan_file(work, stem, e, default))]) for e in every]
+        s = [successes(plan_file(work, stem, e, default)) for e in every]
         for i in (0, 1):
             pooled[i].append(s[i])
         lines.append(f"| {m} | {s[0].sum()}/{len(s[0])} | {s[1].sum()}/{len(s[1])} | {mcnemar(s[1], s[0])['p']:.3f} |")
@@ -202,7 +208,7 @@ def replanning(work: Path, recipe: tuple[int, int], every: tuple[int, int], defa
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
+    profile_option(ap)
     ap.add_argument("--work", required=True, help="folder of the validation split and the scores")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--episodes", type=int, default=1, help="validation planning episodes per cell")
@@ -213,7 +219,7 @@ def main():
     ap.add_argument("step", choices=("predict", "plan", "report", "replanning"))
     ap.add_argument("files", nargs="*")
     args = ap.parse_args()
-    cfg = load([REPO_ROOT / "config" / "config.yaml", *args.profile])
+    cfg = load_profiles(args.profile)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     if args.step != "report":

@@ -1,13 +1,14 @@
-"""One unit of each stage of a profile, timed, for ``paper_scale.py`` and ``device_check.py`` (by hand).
+"""One unit of each stage of a profile, timed, for `flowmo device-check` and studies/paper_scale (by hand).
 
 Each ``unit_*`` function runs one unit of its stage through the package's own code (the same functions
 the workflow's rules call) and returns a dict: ``wall_s`` of the unit, what the unit was, and how many
 such units the whole stage of the profile holds (``units``), so that ``wall_s * units`` projects the
-stage. Peak memory is the caller's to read: ``paper_scale.py`` runs every unit in a process of its own.
+stage. Peak memory is the caller's to read: ``studies/paper_scale/paper_scale.py`` runs every unit in a process
+of its own.
 
 Models are used at their initialization (``flowmo.train``'s seeding): a unit's cost does not depend on
 the weights. The tiny variant (``tiny_profile``) shrinks every size so that the whole set runs in about
-a minute on 2 CPU cores (``device_check.sh --cpu --tiny``, in the test suite).
+a minute on 2 CPU cores (``flowmo device-check --cpu --tiny``, in the test suite).
 """
 
 from __future__ import annotations

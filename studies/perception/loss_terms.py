@@ -10,23 +10,26 @@ For every model of a workflow run (``RESULTS/models/<model>.pt``, checked agains
 * on the first ``--windows`` evaluation windows: the mean position [m] and heading [rad] errors at h = 0 (the
   current pose read through the latent) and h = 1.
 
-    .venv/bin/python benchmarks/loss_terms.py results [--profile config/test.yaml] [--batches 8]
+    .venv/bin/python studies/perception/loss_terms.py results [--profile config/test.yaml] [--batches 8]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import torch
 
 from flowmo.checkpoints import load_model
-from flowmo.config import REPO_ROOT, load
 from flowmo.data import load_dataset
 from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
 from flowmo.models import MODELS
 from flowmo.train import batch_windows, pose_losses
 from flowmo.windows import WindowBatcher, draw_pool, window_index
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import load_profiles, profile_option
 
 
 def term_gradients(net, batcher, windows, w) -> dict:
@@ -56,13 +59,13 @@ def term_gradients(net, batcher, windows, w) -> dict:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", type=Path)
-    ap.add_argument("--profile", nargs="*", default=[], help="profiles merged over config/config.yaml")
+    profile_option(ap)
     ap.add_argument("--batches", type=int, default=8)
     ap.add_argument("--windows", type=int, default=512)
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = load([REPO_ROOT / "config" / "config.yaml", *args.profile])
+    cfg = load_profiles(args.profile)
     tc, w = cfg["train"], cfg["train"]["loss"]
     train_ds = load_dataset(args.results / "data" / "train", expect={"split": "train"})
     test_ds = load_dataset(args.results / "data" / "test", expect={"split": "test"})

@@ -7,20 +7,23 @@ error pos@0 (the pose head on the encoded history, h = 0), pos@1, pos@20 and hea
 dataset (``snakemake --cores 2 results/data/train results/data/test``). Prints one line per score and,
 with ``--csv``, writes them.
 
-    .venv/bin/python benchmarks/learning_curves.py --model flowmo --steps 600 --every 100
-    .venv/bin/python benchmarks/learning_curves.py --model rssm --size 64 --lr 1e-3 --warmup 100 --decay cosine
+    .venv/bin/python studies/perception/learning_curves.py --model flowmo --steps 600 --every 100
+    .venv/bin/python studies/perception/learning_curves.py --model rssm --size 64 --lr 1e-3 --warmup 100 \\
+        --decay cosine
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.data import load_dataset
 from flowmo.evaluate import encode_all, eval_windows, heading_error, position_error, rollout_all
 from flowmo.io import write_csv
@@ -28,6 +31,9 @@ from flowmo.models import MODELS
 from flowmo.render import hull_scale_for
 from flowmo.train import train
 from flowmo.windows import WindowBatcher
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import load_profiles, profile_option
 
 COLUMNS = ("model", "size", "lr", "warmup", "decay", "batch", "step", "pos0", "pos1", "pos20", "heading1", "wall_s")
 
@@ -45,7 +51,7 @@ def score(net, batcher, windows, chunk=256) -> tuple[float, float, float, float]
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", choices=MODELS, required=True)
-    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
+    profile_option(ap)
     ap.add_argument("--data", default=str(REPO_ROOT / "results" / "data"), help="folder of the train/test splits")
     ap.add_argument("--size", type=int, help="render.size (default: the profile's)")
     ap.add_argument("--lr", type=float, help="train.lr")
@@ -61,7 +67,7 @@ def main():
     ap.add_argument("--csv", help="write the scores here")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = load([REPO_ROOT / "config" / "config.yaml", *args.profile])
+    cfg = load_profiles(args.profile)
     tc = cfg["train"]
     for key in ("lr", "warmup", "decay", "batch", "steps"):
         if getattr(args, key) is not None:

@@ -1,7 +1,7 @@
 """Why better prediction need not plan better: each learned planner's model on its own executed actions.
 
-    .venv/bin/python benchmarks/plan_diagnostics.py --configfile config/config.yaml --results results \
-        [--methods flowmo lewm] [--models DIR] [--csv out.csv]
+    .venv/bin/python studies/plan_diagnostics/plan_diagnostics.py --configfile config/config.yaml \\
+        --results results [--methods flowmo lewm] [--models DIR] [--csv out.csv]
 
 For each learned method's planning cells under ``--results`` (``plan/<method>/<boat>/<task>/<flow>``), the
 trajectories are replayed through the method's trained model (``--models``, default ``<results>/models``)
@@ -30,7 +30,7 @@ Intervals are 95 % bootstrap over episodes. Reads results only; writes nothing b
 from __future__ import annotations
 
 import argparse
-import csv
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,7 @@ import torch
 from flowmo.checkpoints import load_model
 from flowmo.config import load
 from flowmo.data import load_dataset
+from flowmo.evaluate import COLUMNS, bootstrap
 from flowmo.io import write_csv
 from flowmo.names import MODELS
 from flowmo.plan.cell import cell_episodes, load_trajectories, planner_settings
@@ -47,7 +48,9 @@ from flowmo.plan.predictor import ModelPredictor
 from flowmo.plan.tasks import Tracker
 from flowmo.seeding import rng_for
 from flowmo.sim import WORKSPACE, Dynamics, pose_targets
-from flowmo.stats import boot_episode_mean, episode_resamples, percentile_interval
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import read_rows
 
 HORIZONS = (1, 10, 20)
 DIST_BINS = (0.0, 1.0, 2.0, 4.0, np.inf)
@@ -125,15 +128,14 @@ def replay_cell(model, made, cfg, boat, task, flow, tr, rank_every):
 
 
 def ci(values, groups, seed, reps=1000):
-    """Mean and 95 % bootstrap interval of ``values``, resampling whole ``groups`` (episodes) under the
-    master ``seed``."""
+    """Mean and 95 % bootstrap interval of the finite ``values``, resampling whole ``groups`` (episodes) under
+    the master ``seed`` (``flowmo.evaluate.bootstrap``)."""
     values, groups = np.asarray(values, float), np.asarray(groups)
     ok = np.isfinite(values)
-    values, groups = values[ok], groups[ok]
-    if not len(values):
+    if not ok.any():
         return np.nan, np.nan, np.nan
-    draws, inv = episode_resamples(groups, reps, seed, "plan-diagnostics")
-    return (values.mean(), *percentile_interval(boot_episode_mean(values, draws, inv)))
+    mean, lo, hi = bootstrap(values[ok, None], groups[ok], reps, seed, "plan-diagnostics")
+    return float(mean[0]), float(lo[0]), float(hi[0])
 
 
 def action_stats(a: np.ndarray) -> dict:
@@ -164,10 +166,9 @@ def main():
     eval_rows = {}
     pred_csv = args.results / "eval" / "prediction.csv"
     if pred_csv.exists():
-        with open(pred_csv) as f:  # model, h, metric, mean, lo, hi
-            for r in csv.DictReader(f):
-                if r["metric"] == "position" and int(r["h"]) in (1, 20):
-                    eval_rows.setdefault(r["model"], {})[f"eval_pos@{r['h']}"] = round(float(r["mean"]), 3)
+        for r in read_rows(pred_csv, ("model", *COLUMNS)):
+            if r["metric"] == "position" and int(r["h"]) in (1, 20):
+                eval_rows.setdefault(r["model"], {})[f"eval_pos@{r['h']}"] = round(float(r["mean"]), 3)
     train = load_dataset(args.results / "data" / "train")
     data_actions = np.asarray(train["actions"], dtype=np.float64)[:, :64]  # the same length as the planner's
     print("training data's commands:", {k: round(v, 3) for k, v in action_stats(data_actions).items()})

@@ -1,6 +1,6 @@
 """Every stage of the paper profile once, at the paper's sizes, on this machine: wall time and peak memory (by hand).
 
-Runs one unit of each stage (``stage_units.py``) in a process of its own, so that each row's peak memory
+Runs one unit of each stage (``flowmo.tools.stage_units``) in a process of its own, so that each row's peak memory
 (process RSS; on CUDA also ``torch.cuda.max_memory_allocated``) is that unit's alone:
 
 * data generation of the full training and test splits (2,400 and 480 episodes);
@@ -13,11 +13,11 @@ Runs one unit of each stage (``stage_units.py``) in a process of its own, so tha
 
 and projects each stage's wall time from its unit (``units`` per stage, in one process at a time). The
 tables and figures are not a unit of this kind: their inputs are the 640 cells' summaries in every
-profile, so their time is the default run's (``benchmarks/time_split.py``). Prints a Markdown table and,
-with ``--json``, writes every row.
+profile, so their time is the default run's (``flowmo time-split``). Prints a Markdown table and, with
+``--json``, writes every row.
 
-    .venv/bin/python benchmarks/paper_scale.py --json results/paper_scale.json
-    .venv/bin/python benchmarks/paper_scale.py --only train-rssm --threads 2
+    .venv/bin/python studies/paper_scale/paper_scale.py --json results/paper_scale.json
+    .venv/bin/python studies/paper_scale/paper_scale.py --only train-rssm --threads 2
 """
 
 from __future__ import annotations
@@ -31,8 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+from flowmo.config import REPO_ROOT
 
 UNITS = ("data-train", "data-test", *(f"train-{m}" for m in ("flowmo", "lewm", "rssm", "tdmpc2")),
          *(f"eval-{m}" for m in ("flowmo", "lewm", "rssm", "tdmpc2")), "probe",
@@ -41,7 +40,7 @@ UNITS = ("data-train", "data-test", *(f"train-{m}" for m in ("flowmo", "lewm", "
 
 def child(unit: str, data: Path, profiles: list[str], tiny: bool, device: str) -> dict:
     """Run one unit in this process and return its row."""
-    import stage_units as su
+    from flowmo.tools import stage_units as su
 
     cfg = su.load_profile(*profiles, tiny=tiny)
     kind, _, name = unit.partition("-")
@@ -115,7 +114,7 @@ def main():
     ap.add_argument("--json", help="write the rows here")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    args.profile = args.profile if args.profile is not None else [str(HERE.parent / "config" / "paper.yaml")]
+    args.profile = args.profile if args.profile is not None else [str(REPO_ROOT / "config" / "paper.yaml")]
     import torch
 
     torch.set_num_threads(args.threads)

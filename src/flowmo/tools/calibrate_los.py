@@ -6,33 +6,40 @@ Wilson interval, mean final distance, energy and steps beside the paper's entry;
 flow family; and success against the episode's flow strength (the flow's peak speed over the workspace
 divided by the boat's still-water top speed), in bins. Writes it all as one long CSV (``--out``).
 
-    .venv/bin/python benchmarks/calibrate_los.py                  # 50 episodes per cell (the paper profile's)
-    .venv/bin/python benchmarks/calibrate_los.py --episodes 10    # quicker
+    .venv/bin/flowmo calibrate-los                  # 50 episodes per cell (the paper profile's)
+    .venv/bin/flowmo calibrate-los --episodes 10    # quicker
+    .venv/bin/flowmo calibrate-los --configfile config/config.yaml config/paper.yaml
+
+The workflow's ``los_calibration`` rule makes the same table from the grid's own LOS cells at the run's
+episodes per cell; this tool runs them at any count, outside a run.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-
-import numpy as np
-
-from flowmo.config import REPO_ROOT, load
-from flowmo.io import write_csv
-from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, TASKS
-from flowmo.plan.calibration import CALIBRATION_COLUMNS, PAPER_LOS, calibration_rows, flow_strength
-from flowmo.plan.cell import grid_episodes
-from flowmo.plan.los import LOSSettings
-from flowmo.plan.runner import run_los
+from pathlib import Path
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--episodes", type=int, default=50, help="episodes per cell (the paper profile's 50)")
-    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
-    ap.add_argument("--out", default="results/calibration/los.csv", help="the long CSV for the figure")
-    args = ap.parse_args()
-    cfg = load([REPO_ROOT / "config/config.yaml", *args.profile])
+    ap.add_argument("--configfile", nargs="+", default=["config/config.yaml"],
+                    help="profiles merged in order (default config/config.yaml)")
+    ap.add_argument("--out", type=Path, default=Path("results/calibration/los.csv"), help="the long CSV written")
+
+
+def main(args) -> int:
+    import numpy as np
+
+    from flowmo.config import load
+    from flowmo.io import write_csv
+    from flowmo.names import BOATS, FLOW_FAMILIES, LABELS, LOS_METHODS, TASKS
+    from flowmo.plan.calibration import CALIBRATION_COLUMNS, PAPER_LOS, calibration_rows, flow_strength
+    from flowmo.plan.cell import grid_episodes
+    from flowmo.plan.los import LOSSettings
+    from flowmo.plan.runner import run_los
+
+    cfg = load(args.configfile)
     dt, sub = cfg["sim"]["dt"], cfg["sim"]["substeps"]
     settings = LOSSettings.from_config(cfg["plan"]["los"])
     rows, t0 = [], time.perf_counter()
@@ -57,9 +64,6 @@ def main():
             for group in ("task", "strength"):
                 cells = " ".join(f"{r[3]} {float(r[6]):.0f} ({r[4]})" for r in got if r[2] == group)
                 print(f"    per {group}: {cells}")
-    write_csv(REPO_ROOT / args.out if not args.out.startswith("/") else args.out, CALIBRATION_COLUMNS, rows)
+    write_csv(args.out, CALIBRATION_COLUMNS, rows)
     print(f"\n{len(rows)} rows -> {args.out} in {time.perf_counter() - t0:.0f} s")
-
-
-if __name__ == "__main__":
-    main()
+    return 0

@@ -1,5 +1,12 @@
-"""The device check: on one GPU, in at most 8 minutes, what the paper profile will cost there (run by
-``device_check.sh``; see its header). Writes one JSON summary.
+"""The device check: on one GPU, in at most 8 minutes, what the paper profile will cost there. Writes one JSON
+summary (default: $OUT/device_check.json, else results/device_check.json).
+
+    .venv/bin/flowmo device-check                    # on the GPU
+    .venv/bin/flowmo device-check --cpu --tiny       # a check of the check on the CPU (about a minute; in the suite)
+    PYTHONPATH=src python3 -m flowmo device-check    # on a GPU machine's stock Python, with no install
+
+It needs only Python 3.11+ with PyTorch, numpy, PyYAML, scikit-learn and tqdm, as a GPU machine's stock image has
+them: no network, no Snakemake, no install (the package is read from src/).
 
 Steps, each timed and recorded in the summary (a step that fails is recorded with its error and the rest
 go on; the exit status is 1 if any failed):
@@ -20,8 +27,8 @@ go on; the exit status is 1 if any failed):
    every GPU it has: the GPU jobs (trainings, evaluations, learned cells, each with its measured start-up)
    scheduled longest first over the GPUs, beside the LOS cells on the other cores.
 
-``--tiny`` shrinks every size (``stage_units.TINY``) so that the whole check runs in about a minute on 2 CPU
-cores; ``--cpu`` runs it on the CPU. The suite runs ``--cpu --tiny``.
+``--tiny`` shrinks every size (``flowmo.tools.stage_units.TINY``) so that the whole check runs in about a minute
+on 2 CPU cores; ``--cpu`` runs it on the CPU. The suite runs ``--cpu --tiny``.
 """
 
 from __future__ import annotations
@@ -39,11 +46,11 @@ import time
 import traceback
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+import torch
 
-import stage_units as su  # noqa: E402
-import torch  # noqa: E402
+from flowmo.config import REPO_ROOT
+from flowmo.errors import FlowmoError
+from flowmo.tools import stage_units as su
 
 MODEL_NAMES = ("flowmo", "lewm", "rssm", "tdmpc2")
 
@@ -76,12 +83,12 @@ def device_tests(device) -> dict:
         import pytest  # noqa: F401
     except ImportError:
         return {"skipped": "pytest is not installed"}
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE.parent / "src"), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
     if device.type == "cpu":
         env["FLOWMO_CHECK_DEVICE"] = "cpu"
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
-                           str(HERE.parent / "tests" / "test_cuda.py")], capture_output=True, text=True, env=env,
-                          cwd=HERE.parent)
+                           str(REPO_ROOT / "tests" / "test_cuda.py")], capture_output=True, text=True, env=env,
+                          cwd=REPO_ROOT)
     tail = proc.stdout.strip().splitlines()[-1:] if proc.stdout.strip() else []
     if proc.returncode != 0:
         raise RuntimeError(f"device tests failed (exit {proc.returncode}): {proc.stdout[-1500:]}{proc.stderr[-500:]}")
@@ -263,23 +270,24 @@ def gpu_profile_projection(summary: dict, cfg, gpus: int) -> dict:
                     "(episodes that succeed end earlier)"}
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--cpu", action="store_true", help="run on the CPU even where CUDA is available")
     ap.add_argument("--tiny", action="store_true", help="tiny sizes: a check of the check (about a minute)")
     ap.add_argument("--out", help="the JSON summary (default: $OUT/device_check.json, else "
                     "results/device_check.json)")
     ap.add_argument("--fidelity-steps", type=int, help="steps of the fp32/bf16 comparison (default 200; tiny 6)")
     ap.add_argument("--threads", type=int, help="torch threads (default: torch's)")
-    args = ap.parse_args()
+
+
+def main(args) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     if not args.cpu and not torch.cuda.is_available():
-        raise SystemExit("device_check: no CUDA device here; run with --cpu (and --tiny) to check the script")
+        raise FlowmoError("no CUDA device here; run with --cpu (and --tiny) to check the check")
     device = torch.device("cpu" if args.cpu else "cuda")
     out = Path(args.out or (Path(os.environ["OUT"]) / "device_check.json" if os.environ.get("OUT")
-                            else HERE.parent / "results" / "device_check.json"))
-    cfg = su.load_profile(HERE.parent / "config" / "paper.yaml", tiny=args.tiny)
+                            else REPO_ROOT / "results" / "device_check.json"))
+    cfg = su.load_profile(REPO_ROOT / "config" / "paper.yaml", tiny=args.tiny)
     cfg["train"]["device"] = device.type
     cfg["plan"]["device"] = device.type
     summary = {"device": torch.cuda.get_device_name(device) if device.type == "cuda" else platform.processor()
@@ -311,8 +319,4 @@ def main():
     tmp_out.replace(out)
     print(f"[device_check] {len(summary['failed'])} failed step(s) {summary['failed']}; {summary['total_s']} s; "
           f"summary in {out}", flush=True)
-    sys.exit(1 if summary["failed"] else 0)
-
-
-if __name__ == "__main__":
-    main()
+    return 1 if summary["failed"] else 0

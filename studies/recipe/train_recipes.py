@@ -6,7 +6,7 @@ The recipe study of PROTOCOL 18: ``flowmo.train.train`` itself, at the profile's
 constant learning rate the first N steps of a longer run are the N-step run, so one training gives a
 whole learning curve of candidates (``--check`` compares a snapshot with a workflow's own model file).
 
-    .venv/bin/python benchmarks/train_recipes.py --model flowmo --batch 32 --steps 4000 --every 800 \\
+    .venv/bin/python studies/recipe/train_recipes.py --model flowmo --batch 32 --steps 4000 --every 800 \\
         --data results/data --out /tmp/recipes
 """
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,11 +22,14 @@ from pathlib import Path
 import torch
 
 from flowmo.checkpoints import MODEL_FORMAT, fingerprint, load_checkpoint, save
-from flowmo.config import REPO_ROOT, load
+from flowmo.config import REPO_ROOT
 from flowmo.data import load_dataset
 from flowmo.device import resolve_device
 from flowmo.models import MODELS
 from flowmo.train import model_record, train
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
+from studies.common import load_profiles, profile_option
 
 
 def snapshot_name(model: str, batch: int, steps: int) -> str:
@@ -35,7 +39,7 @@ def snapshot_name(model: str, batch: int, steps: int) -> str:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", choices=MODELS, required=True)
-    ap.add_argument("--profile", action="append", default=[], help="profile merged over config/config.yaml")
+    profile_option(ap)
     ap.add_argument("--data", default=str(REPO_ROOT / "results" / "data"), help="folder of the train split")
     ap.add_argument("--batch", type=int, required=True)
     ap.add_argument("--steps", type=int, required=True)
@@ -45,7 +49,7 @@ def main():
     ap.add_argument("--check", help="a workflow model file that one snapshot must equal, weight for weight")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = load([REPO_ROOT / "config" / "config.yaml", *args.profile])
+    cfg = load_profiles(args.profile)
     cfg["train"]["batch"], cfg["train"]["steps"] = args.batch, args.steps
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
