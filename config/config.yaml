@@ -1,4 +1,4 @@
-# Default profile: a 2-core CPU laptop, `snakemake --cores 2 all`.
+# Default profile: a 2-core CPU laptop, `.venv/bin/snakemake --cores 2 all`.
 # This file is complete; config/paper.yaml and config/test.yaml list only what
 # they change and are merged over it (`--configfile config/paper.yaml`).
 # Every key is described in workflow/schemas/config.schema.yaml; every choice

@@ -1,7 +1,7 @@
 # Held-out flow family overlay: the models train without one flow family and are evaluated on that family
 # alone, beside the splits of ood.splits (paper: Discussion, "when the ... family is outside the training
 # distribution, the inferred context may extrapolate poorly"; paper/PROTOCOL.md, section 23).
-#   snakemake --cores 2 ood --configfile config/holdout.yaml
+#   .venv/bin/snakemake --cores 2 ood --configfile config/holdout.yaml
 # Run it in a checkout of its own (or with --directory elsewhere): its training split lacks the family, so its
 # datasets and models are not the default run's, and it would replace them under results/. Not part of `all`.
 # Its four trainings are the default's, 4,000 steps each: about 1 h 10 min on a 2-core AMD EPYC at 2.45 GHz

@@ -7,7 +7,8 @@
 #   - the hull drawn with a red heading mark (PROTOCOL 7)
 #   - iCEM-style sampling: coloured noise and elites carried between rounds (PROTOCOL 16)
 #   - station keeping held for 30 steps (PROTOCOL 12)
-#   snakemake --cores 2 all --configfile config/paper.yaml
+#   .venv/bin/snakemake all --configfile config/paper.yaml --profile profiles/gpu     # one GPU workstation
+#   .venv/bin/snakemake all --configfile config/paper.yaml --profile profiles/slurm   # a SLURM cluster
 
 data:
   train_episodes: 2400           # 2400 x 300 = 720,000 transitions, 722,400 states

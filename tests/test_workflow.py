@@ -247,3 +247,55 @@ def test_bad_config_stops_the_workflow_before_any_job(tmp_path):
     assert proc.returncode != 0
     assert "unknown config key(s) sim.boats.twin.masss" in proc.stdout + proc.stderr
     assert not (tmp_path / "results").exists()
+
+
+def _code_stages(touched: set[Path], repo: Path) -> set[str]:
+    """The figure, table, numbers and claims jobs whose code (flowmo.stages.module_files, read in ``repo``) holds
+    one of ``touched``, as ``planned`` names them."""
+    import importlib
+
+    from flowmo.figures import entries
+
+    stages = importlib.import_module("flowmo.stages")
+    out = set()
+    for stage in [*entries(), "paper_numbers", "claims", "manifest"]:
+        files = {repo / "src" / p.relative_to(stages.PACKAGE.parent)
+                 for p in stages.module_files(stages.STAGES[stage].function.split(":")[0])}
+        if files & touched:
+            out.add("claims" if stage == "manifest" else stage)
+    return out
+
+
+def test_editing_a_shared_module_reruns_exactly_the_outputs_whose_code_imports_it(workdir):
+    """A table's or figure's rule depends on every project module its code imports (found from the code), so an
+    edit of figures/common.py and stats.py (in the run's own checkout copy; Snakemake compares checksums, so a touch
+    alone is not an edit) reruns the tables, figures and claims that import them, and nothing else."""
+    repo = Path((workdir / REPO_MARK).read_text())
+    touched = {repo / "src" / "flowmo" / "figures" / "common.py", repo / "src" / "flowmo" / "stats.py"}
+    assert REPO_ROOT not in next(iter(touched)).parents
+    saved = {p: p.read_bytes() for p in touched}
+    try:
+        for p, text in saved.items():
+            p.write_bytes(text + b"\n# edited\n")
+        got = set(planned(workdir, TEST_PROFILE))
+    finally:
+        for p, text in saved.items():
+            p.write_bytes(text)
+    direct = _code_stages(touched, repo)
+    assert {"fig_failure_by_flow", "tab_ceiling", "claims"} <= direct, "these import common.py or stats.py"
+    downstream = {"paper_numbers"} | ({"paper"} if shutil.which("latexmk") else set())  # they read the claims
+    assert got == {"all"} | direct | downstream
+    assert planned(workdir, TEST_PROFILE) == {}, "the same bytes again: nothing to do"
+
+
+def test_a_finished_run_moved_with_its_checkout_reruns_nothing(workdir, tmp_path):
+    """Inputs and params name files relative to the run's folder: the run and its checkout copied elsewhere, in
+    the same layout, dry-run to nothing."""
+    repo = Path((workdir / REPO_MARK).read_text())
+    moved = tmp_path / "moved"
+    assert repo.parent == workdir.parent, "the shared run and its checkout lie side by side"
+    new_repo, new_wd = moved / repo.name, moved / workdir.name
+    shutil.copytree(repo, new_repo, symlinks=True)
+    shutil.copytree(workdir, new_wd, symlinks=True)
+    (new_wd / REPO_MARK).write_text(str(new_repo))
+    assert planned(new_wd, TEST_PROFILE) == {}

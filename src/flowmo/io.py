@@ -9,13 +9,27 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    """This process's umask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def new_file_mode(directory: bool = False) -> int:
+    """The mode the umask gives a new file (0644 under the usual 022) or folder (0755): a temporary file from
+    ``mkstemp`` is 0600 and ``mkdtemp``'s folder 0700 whatever the umask, so an output renamed from one would be
+    private to its owner (unreadable to a group sharing the project on a cluster, or to a web server)."""
+    return (0o777 if directory else 0o666) & ~_umask()
+
+
 @contextlib.contextmanager
 def atomic_dir(path):
     """Yield a temporary directory beside ``path``; on success it replaces ``path`` whole."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
-    os.chmod(tmp, 0o755)
+    os.chmod(tmp, new_file_mode(directory=True))
     try:
         yield tmp
         for f in tmp.iterdir():
@@ -39,6 +53,7 @@ def atomic_write_bytes(path, data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, new_file_mode())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -228,3 +228,58 @@ def check_call(stage: str, shell: str, params: dict | None = None, rule: str | N
         raise StageError(f"rule {stage if rule is None else f'{rule}, {stage}'}: its flowmo call " + "; ".join(
             part for part in (f"passes {', '.join(unknown)}, which {st.function} does not take" if unknown else "",
                               f"lacks {', '.join(missing)}" if missing else "") if part))
+
+
+#: The package's folder: where ``module_files`` finds a module's file.
+PACKAGE = Path(__file__).resolve().parent
+
+
+def _module_path(name: str) -> Path | None:
+    """The file of project module ``name`` (``flowmo...``): its ``.py``, or its package's ``__init__.py``."""
+    parts = name.split(".")
+    if parts[0] != "flowmo":
+        return None
+    base = PACKAGE.joinpath(*parts[1:])
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imported(path: Path, name: str) -> set[str]:
+    """The project modules that module ``name`` (at ``path``) names in an import, anywhere in its code (a function's
+    own imports included), with each one's parent packages (importing ``a.b.c`` runs ``a`` and ``a.b`` first)."""
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")
+                base = ".".join(up[:len(up) - node.level + 1] + ([base] if base else []))
+            names = [base] + [f"{base}.{alias.name}" for alias in node.names]  # ``from a import b``: a, or a.b
+        else:
+            continue
+        for full in names:
+            parts = full.split(".")
+            out |= {".".join(parts[:k]) for k in range(1, len(parts) + 1)}
+    return {m for m in out if _module_path(m) is not None}
+
+
+def module_files(module: str) -> list[Path]:
+    """The files of project module ``module`` and of every project module it imports, directly or through others,
+    found from the code: what a job running ``module`` executes of the package, so that a rule depending on these
+    files reruns exactly when code it runs changes."""
+    seen, todo = set(), [module]
+    parts = module.split(".")
+    todo += [".".join(parts[:k]) for k in range(1, len(parts))]  # its parent packages run first
+    while todo:
+        name = todo.pop()
+        if name in seen or _module_path(name) is None:
+            continue
+        seen.add(name)
+        todo += sorted(_imported(_module_path(name), name) - seen)
+    return sorted(_module_path(name) for name in seen)
+

@@ -1,6 +1,5 @@
 # Shared by all rules: the validated run config, the grid's wildcards and each job's parameters.
 
-import glob
 import os
 import sys
 
@@ -20,7 +19,7 @@ from flowmo.names import (
     TASKS,
 )
 from flowmo.names import seed_dir, seed_of
-from flowmo.stages import STAGES, job_config
+from flowmo.stages import STAGES, job_config, module_files
 
 # The config is validated once, here (the schema and what it cannot say), and written as this run's config
 # file, named by its content's hash; every job's `flowmo` verb reads it from the path in $FLOWMO_RUN_CONFIG.
@@ -103,19 +102,17 @@ def seed_claim_inputs(root):
 # The figure and table rules take each one's inputs, call and caption from their one list (flowmo.figures).
 FIGURE_NAMES, TABLE_NAMES = list(FIGURES), list(TABLES)
 TABLES_WITH_CSV = [name for name, table in TABLES.items() if "csv" in table.formats]
-PACKAGE = os.path.normpath(os.path.join(workflow.basedir, "..", "src", "flowmo"))
+def here(path) -> str:
+    """``path`` relative to the run's folder (the working directory), so that a finished run moved or copied
+    elsewhere with its checkout names the same inputs and params, and reruns nothing."""
+    return os.path.relpath(path)
 
 
 def figure_module(stage):
     """The code that makes a table, a figure, the paper's numbers or the claims: an input, so editing it rebuilds
-    that output only. A table's or figure's own module; for the numbers and the claims, the modules of the claims
-    check and of the paper's build (flowmo.claims, flowmo.paper), which read each other."""
-    parts = STAGES[stage].function.split(":")[0].split(".")[1:]
-    if parts[0] in ("claims", "paper"):
-        return sorted(
-            glob.glob(os.path.join(PACKAGE, "claims", "*.py")) + glob.glob(os.path.join(PACKAGE, "paper", "*.py"))
-        )
-    return os.path.join(PACKAGE, *parts) + ".py"
+    exactly the outputs whose code it is. The files of the stage's module and of every project module it imports,
+    found from the code (flowmo.stages.module_files)."""
+    return [here(path) for path in module_files(STAGES[stage].function.split(":")[0])]
 
 
 def in_args(inputs: dict) -> str:

@@ -70,7 +70,7 @@ rule claims:
         **CLAIM_INPUTS,
         **{f"model_{key}": path for key, path in MANIFEST_MODELS.items()},
         module=figure_module("claims"),
-        manifest_module=os.path.join(PACKAGE, "manifest.py"),
+        manifest_module=figure_module("manifest"),
     output:
         csv="results/claims.csv",
         md=report("results/claims.md", caption="../report/claims.rst", category="Claims"),
@@ -92,7 +92,7 @@ rule claims:
 
 from flowmo.paper.build import paper_inputs
 
-PAPER_TEX = os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex")
+PAPER_TEX = here(os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex"))
 
 
 # The tables and figures the source includes (flowmo.paper.build.paper_inputs), not every one the workflow makes.
