@@ -102,6 +102,8 @@ def seed_claim_inputs(root):
 # The figure and table rules take each one's inputs, call and caption from their one list (flowmo.figures).
 FIGURE_NAMES, TABLE_NAMES = list(FIGURES), list(TABLES)
 TABLES_WITH_CSV = [name for name, table in TABLES.items() if "csv" in table.formats]
+
+
 def here(path) -> str:
     """``path`` relative to the run's folder (the working directory), so that a finished run moved or copied
     elsewhere with its checkout names the same inputs and params, and reruns nothing."""
