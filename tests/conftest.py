@@ -183,6 +183,10 @@ def rule_threads(rule: str) -> int:
         m = re.search(rf"^( *)rule {rule}:\n(?:(?!^ *rule ).*\n)*?\1    threads: (\d+)$", smk.read_text(), re.M)
         if m:
             return int(m.group(2))
+        if rule in workflow_rules().get(smk.stem, ()):  # the anonymous rule (``name:``) of that file
+            m = re.search(r"^rule:\n(?:(?!^rule).*\n)*?    threads: (\d+)$", smk.read_text(), re.M)
+            if m:
+                return int(m.group(1))
     raise AssertionError(f"rule {rule} has no threads: in workflow/rules")
 
 

@@ -22,6 +22,7 @@ from flowmo.figures.common import FigureError
 from flowmo.io import write_csv
 from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_METHODS, PAPER_MODELS
 from flowmo.paper import values as P
+from flowmo.plan.calibration import fitted_entries
 
 #: The paper and default profiles, with 200 bootstrap resamples and permutations instead of 1,000: the planted
 #: effects are far from every threshold, and a p value still resolves to 1 / 201, well below the 2.5 % a verdict
@@ -165,9 +166,16 @@ def test_the_papers_own_numbers_reproduce_every_claim(paper_run):
                for i, (_, better) in enumerate(P.TABLE1_QUANTITIES) for pick in [max if better == "higher" else min])
     assert len([c for c in got if c.startswith("bold_")]) == bold, "every bold mark with a single best entry"
     assert len([c for c in got if c.startswith("flow_sensitive_")]) == len(PAPER_METHODS), "'consistently': per method"
-    bad = {k: (r["verdict"], r["values"]) for k, r in got.items() if r["verdict"] != "reproduced"}
+    # every entry the LOS search fitted to the paper's reads "fitted", never "reproduced"; every other claim reproduces
+    fitted = {f"table1_{m}_{b}_{q}" for m, b, q in fitted_entries()}
+    assert len(fitted) == 3 * 2 * 4 and fitted <= set(got)
+    bad = {k: (r["verdict"], r["values"]) for k, r in got.items() if r["verdict"] != ("fitted" if k in fitted
+                                                                                       else "reproduced")}
     assert not bad, bad
+    assert all("fitted: the LOS search of PROTOCOL 15" in got[k]["note"] for k in fitted)
+    assert all(" from it (tolerance " in got[k]["values"] for k in fitted)
     assert lines.splitlines()[0].startswith("Claims (profile: paper; 1 training seed): ") and "reproduced, of" in lines
+    assert f"{len(fitted)} fitted" in lines.splitlines()[1]
     assert "not comparable" not in lines
 
 
@@ -294,7 +302,8 @@ def test_value_claims_reproduced_contradicted_inconclusive_and_not_comparable(tm
     got, _ = judge(tmp_path / "far", plan=_plan_with(("pid_los", "twin"), p=0.6, dist=2.0, energy=400, steps=150))
     for q in ("success_pct", "final_distance", "energy", "steps"):
         assert got[f"table1_pid_los_twin_{q}"]["verdict"] == "contradicted", q
-    assert got["table1_estimator_los_twin_success_pct"]["verdict"] == "reproduced"
+    assert got["table1_estimator_los_twin_success_pct"]["verdict"] == "fitted", "within tolerance, but fitted"
+    assert got["table1_oracle_los_twin_success_pct"]["verdict"] == "reproduced", "the search left Oracle-Flow out"
     # just outside the tolerance, with an interval that still reaches it: 80.0 % against a band from 80.4, on
     # 2,000 episodes
     got, _ = judge(tmp_path / "near", plan=_plan_with(("pid_los", "twin"), p=0.795))
@@ -313,7 +322,7 @@ def test_value_claims_reproduced_contradicted_inconclusive_and_not_comparable(tm
     assert got["table1_flowmo_twin_success_pct"]["verdict"] == "not comparable"
     assert got["lowest_pos20"]["verdict"] == "direction", "significant, its values not comparable"
     assert "not comparable at this profile" in got["lowest_pos20"]["values"]
-    assert got["table1_pid_los_twin_success_pct"]["verdict"] == "reproduced", "the LOS world is the paper's"
+    assert got["table1_pid_los_twin_success_pct"]["verdict"] == "fitted", "the LOS world is the paper's, fitted"
     assert got["params_matched"]["verdict"] == "reproduced" and got["protocol_counts"]["verdict"] == "not comparable"
     assert lines.startswith("Claims (profile: custom; 1 training seed): ")
     assert "values not comparable at this profile for" in lines

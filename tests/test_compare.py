@@ -376,17 +376,50 @@ def test_flowmo_compare_exits_2_naming_a_missing_summary(reference, tmp_path, ca
     assert str(run / PLANNING) in capsys.readouterr().err and not (tmp_path / "saved").exists()
 
 
-def test_flowmo_compare_exits_0_whatever_the_marks_and_prints_only_them_with_marked(reference, tmp_path, capsys):
+def test_flowmo_compare_fails_naming_each_value_outside_its_tolerance_and_marked_prints_only_marks(
+        reference, tmp_path, capsys):
     run = planted_run(tmp_path / "run", **CHANGES["prediction"][0])
-    assert compare_runs(str(reference), str(run)) == 0
+    assert compare_runs(str(reference), str(run)) == 1
     full = capsys.readouterr().out.splitlines()
     assert [line.split(": ", 1)[0] for line in marked_lines(full)] == [f"  {MARK} flowmo  position@20  [m]"]
     # each folder holds plan/episodes.csv: lewm's exact McNemar test against FlowMo-WM on the same episodes
     assert f"{reference}: exact McNemar test against FlowMo-WM on the same episodes " \
            "(method-only / FlowMo-WM-only wins)" in full
-    assert compare_runs(str(reference), str(run), "--marked") == 0
+    # one machine kind (the planted manifests agree): the run's value outside the reference's interval
+    assert full[-2:] == ["tolerance (one machine kind: each of the run's values the reference's): 1 value(s) "
+                         "outside",
+                         "  outside: prediction flowmo position@20: 0.900 [0.850, 0.950] against the reference's "
+                         "0.300 [0.280, 0.320]"]
+    assert compare_runs(str(reference), str(run), "--marked") == 1
     only = capsys.readouterr().out.splitlines()
     assert value_lines(only) == marked_lines(full)
+
+
+def test_flowmo_compare_passes_a_run_against_itself_and_fails_on_a_planted_success_change(reference, tmp_path,
+                                                                                          capsys):
+    assert compare_runs(str(reference), str(reference)) == 0
+    assert capsys.readouterr().out.splitlines()[-1].endswith(": 0 value(s) outside")
+    # FlowMo-WM's twin success 10 points lower in every cell: 5 of 10 episodes where the reference has 6
+    run = planted_run(tmp_path / "run", successes={("flowmo", t, f): SUCCESSES["flowmo"] - 1
+                                                   for t in PLANTED_TASKS for f in PLANTED_FLOWS})
+    assert compare_runs(str(reference), str(run)) == 1
+    out = [line for line in capsys.readouterr().out.splitlines() if line.startswith("  outside: ")]
+    assert out and all(line.startswith("  outside: planning flowmo/twin/") for line in out)
+    assert any(line.startswith("  outside: planning flowmo/twin/all/all success %: 50.0") for line in out)
+
+
+def test_across_machine_kinds_the_tolerance_is_the_intervals_overlap(reference, tmp_path, capsys):
+    """On another kind (its manifest's CPU differs), a value whose interval overlaps the reference's passes; the
+    marks (intervals that do not overlap) fail. On one kind, any value that moved fails."""
+    machine = {**planted_manifest()["machine"], "cpu": "Another CPU"}
+    near = planted_run(tmp_path / "near", prediction={("flowmo", "position", 20): (0.33, 0.31, 0.35)},
+                       manifest={"machine": machine})
+    assert compare_runs(str(reference), str(near)) == 0
+    assert "different machine kinds: each value's 95 % interval overlapping" in capsys.readouterr().out
+    same = planted_run(tmp_path / "same", prediction={("flowmo", "position", 20): (0.33, 0.31, 0.35)})
+    assert compare_runs(str(reference), str(same)) == 1, "on one kind, any value that moved"
+    far = planted_run(tmp_path / "far", manifest={"machine": machine}, **CHANGES["prediction"][0])
+    assert compare_runs(str(reference), str(far)) == 1
 
 
 def test_flowmo_compare_save_writes_a_reference_that_compares_equal(reference, tmp_path, capsys):

@@ -129,6 +129,7 @@ def test_a_repository_without_a_commit_or_without_git_has_no_commit(tmp_path, mo
 X86 = """processor\t: 0
 vendor_id\t: GenuineIntel
 model name\t: Planted Xeon @ 2.50GHz
+cpu MHz\t\t: 2445.414
 flags\t\t: fpu vme pae sse sse2 ssse3 sse4_1 sse4_2 avx avx2 fma f16c avx512f avx512bw avx512_vnni amx_tile pae
 vmx flags\t: vnmi preemption_timer
 bugs\t\t: spectre_v1
@@ -174,11 +175,21 @@ def test_machine_flags_avx2_and_avx512_from_cpuinfo(tmp_path):
     assert m["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
     avx2_only = machine(planted(tmp_path, "avx2", X86.replace(" avx512f", "")))
     assert (avx2_only["avx2"], avx2_only["avx512"]) == (True, False)  # avx512bw alone is not AVX-512 Foundation
+    assert (m["cpu_mhz"], m["avx512_bf16"]) == (2445, False)  # the clock tells kinds named alike apart
+    bf16 = machine(planted(tmp_path, "bf16", X86.replace(" amx_tile", " avx512_bf16 amx_tile", 1)))
+    assert bf16["avx512_bf16"] is True and "avx512_bf16" in bf16["vector_flags"]
     arm = machine(planted(tmp_path, "arm", ARM))
     assert (arm["avx2"], arm["avx512"], arm["vector_flags"]) == (False, False, ["asimd", "sve"])
     assert arm["cpu"]  # no model name in the file: the platform's
+    assert arm["cpu_mhz"] is None  # an ARM cpuinfo gives no clock
     none = machine(tmp_path / "missing")
-    assert (none["avx2"], none["avx512"], none["vector_flags"]) == (None, None, None)
+    assert (none["avx2"], none["avx512"], none["vector_flags"], none["cpu_mhz"]) == (None, None, None, None)
+
+
+def test_the_software_names_the_kernels_builds():
+    s = software()
+    assert s["torch"] == torch.__version__ and s["torch_cuda"] == torch.version.cuda
+    assert s["torch_blas"] in torch.__config__.show() and s["numpy_blas"]
 
 
 def test_the_gpus_seen_by_nvidia_smi_are_listed_where_torch_sees_none(monkeypatch):
@@ -191,14 +202,15 @@ def test_the_gpus_seen_by_nvidia_smi_are_listed_where_torch_sees_none(monkeypatc
 
 def test_software_has_the_python_torch_numpy_snakemake_and_flowmo_versions():
     got = software()
-    assert set(got) == {"python", "torch", "numpy", "snakemake", "flowmo"}
+    assert set(got) == {"python", "torch", "numpy", "snakemake", "flowmo", "torch_blas", "torch_cuda", "numpy_blas"}
     assert got["python"] == platform.python_version()
     assert got["torch"] == torch.__version__
     import numpy
 
     assert got["numpy"] == numpy.__version__
     assert got["snakemake"] == metadata.version("snakemake") and got["flowmo"] == metadata.version("flowmo")
-    assert all(isinstance(v, str) and re.match(r"\d+\.\d+", v) for v in got.values()), got
+    versions = {k: v for k, v in got.items() if k in ("python", "torch", "numpy", "snakemake", "flowmo")}
+    assert all(isinstance(v, str) and re.match(r"\d+\.\d+", v) for v in versions.values()), got
 
 
 # ---- the profile's files ----------------------------------------------------------------------------------------

@@ -295,6 +295,61 @@ def compare(ref: Run, run: Run, horizons=(1, 20, 60), only_marked: bool = False)
     return out
 
 
+#: The manifest's machine fields that make two runs "of one kind": the float32 kernels, and so a training's bytes,
+#: follow them. A field missing from either manifest (an older one's) is not compared.
+KIND_FIELDS = ("arch", "cpu", "cpu_mhz", "torch_cpu_capability", "vector_flags")
+
+
+def same_kind(ref: Run, run: Run) -> bool:
+    """Whether the two runs ran on one kind of machine (``KIND_FIELDS``)."""
+    a, b = ref.manifest.get("machine", {}), run.manifest.get("machine", {})
+    return all(a[k] == b[k] for k in KIND_FIELDS if k in a and k in b)
+
+
+def _inside(ref: Interval | None, run: Interval | None, strict: bool) -> bool | None:
+    """The run's value against the reference's: on one machine kind (``strict``) the same value, as its CSV
+    writes it (one kind trains the same models, and everything after training is deterministic given them, so
+    any difference is a different run, however small against the interval); across kinds the two 95 % intervals
+    overlapping. None where either side has no value, or across kinds no interval."""
+    if ref is None or run is None or math.isnan(run.value) or math.isnan(ref.value):
+        return None
+    if strict:
+        return run.value == ref.value
+    return overlap(ref, run)
+
+
+def outside_tolerance(ref: Run, run: Run) -> tuple[bool, list[str]]:
+    """Whether the runs are of one kind, and every value of the run outside its tolerance against the reference
+    (``_inside``): each model's error at every horizon, each method's success per boat, task and flow family, each
+    claim's effect; a value on one side only counts as outside."""
+    strict, out = same_kind(ref, run), []
+
+    def check(label, a, b):
+        if (a is None) != (b is None):
+            out.append(f"{label}: only in the {'reference' if b is None else 'run'}")
+        elif _inside(a, b, strict) is False:
+            out.append(f"{label}: {b.text()} against the reference's {a.text()}")
+
+    for key in sorted(set(ref.prediction) | set(run.prediction), key=str):
+        check(f"prediction {key[0]} {key[1]}@{key[2]}", ref.prediction.get(key), run.prediction.get(key))
+    for key in sorted(set(ref.planning) | set(run.planning), key=str):
+        a, b = ref.planning.get(key), run.planning.get(key)
+        check(f"planning {'/'.join(key)} success %", a and a["success"], b and b["success"])
+    for cid in [*ref.claims, *(c for c in run.claims if c not in ref.claims)]:
+        a, b = ref.claims.get(cid), run.claims.get(cid)
+        check(f"claim {cid} effect", a and a["effect"], b and b["effect"])
+    return strict, out
+
+
+def tolerance_lines(ref: Run, run: Run) -> tuple[list[str], int]:
+    """The tolerance's verdict as lines, and how many values fall outside it."""
+    strict, bad = outside_tolerance(ref, run)
+    rule = ("one machine kind: each of the run's values the reference's" if strict else
+            "different machine kinds: each value's 95 % interval overlapping the reference's")
+    lines = [f"tolerance ({rule}): {len(bad)} value(s) outside"] + [f"  outside: {b}" for b in bad]
+    return lines, len(bad)
+
+
 def mcnemar_lines(root) -> list[str]:
     """Where ``root`` has ``plan/episodes.csv``: the exact McNemar test of each learned method against FlowMo-WM
     on the same episodes, per boat; else nothing."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import shutil
 import subprocess
 from importlib import metadata
@@ -95,32 +96,49 @@ def repository(root=REPO_ROOT) -> dict:
     return {"commit": head.stdout.strip(), "clean": not changes, "changes": changes, "reason": None}
 
 
-def _cpuinfo(path="/proc/cpuinfo") -> tuple[str | None, list[str] | None]:
-    """The CPU's model name and its flags from ``path`` (Linux); (None, None) where it cannot be read."""
+def _cpuinfo_fields(path="/proc/cpuinfo") -> dict[str, str] | None:
+    """The first processor's fields of ``path`` (Linux), by lower-case name; None where it cannot be read."""
     try:
         text = Path(path).read_text(errors="replace")
     except OSError:
-        return None, None
+        return None
     fields: dict[str, str] = {}
     for line in text.splitlines():
         key, sep, value = line.partition(":")
         if sep:
             fields.setdefault(key.strip().lower(), value.strip())  # the first processor's
+    return fields
+
+
+def _cpuinfo(path="/proc/cpuinfo") -> tuple[str | None, list[str] | None]:
+    """The CPU's model name and its flags from ``path`` (Linux); (None, None) where it cannot be read."""
+    fields = _cpuinfo_fields(path) or {}
     name = next((fields[k] for k in ("model name", "hardware", "cpu model") if fields.get(k)), None)
     flags = fields.get("flags", fields.get("features"))
     return name, (sorted(set(flags.split())) if flags is not None else None)
 
 
+def _cpu_mhz(path="/proc/cpuinfo") -> int | None:
+    """The first processor's clock as the kernel reports it (``cpu MHz``), to the MHz; a virtual machine's model
+    name often says only "AMD EPYC", and the clock tells its kinds apart."""
+    try:
+        return round(float((_cpuinfo_fields(path) or {})["cpu mhz"]))
+    except (KeyError, ValueError):
+        return None
+
+
 def machine(cpuinfo="/proc/cpuinfo") -> dict:
-    """The CPU (model, vector flags, torch's kernel level, logical cores) and the GPUs this process sees."""
+    """The CPU (model, clock, vector flags, torch's kernel level, logical cores) and the GPUs this process sees."""
     name, flags = _cpuinfo(cpuinfo)
     return {
         "system": platform.system(),
         "arch": platform.machine(),
         "cpu": name or platform.processor() or platform.machine() or None,
+        "cpu_mhz": _cpu_mhz(cpuinfo),
         "cores": os.cpu_count(),
         "avx2": None if flags is None else "avx2" in flags,
         "avx512": None if flags is None else "avx512f" in flags,
+        "avx512_bf16": None if flags is None else "avx512_bf16" in flags,
         "vector_flags": None if flags is None else [f for f in flags if f.startswith(VECTOR_PREFIXES)],
         "torch_cpu_capability": _torch_cpu_capability(),
         "gpus": gpus(),
@@ -177,8 +195,29 @@ def _version(package: str) -> str | None:
 
 
 def software() -> dict:
+    """The versions of Python and of the packages that make results, and the builds of their kernels: torch's
+    BLAS and CUDA, numpy's BLAS (a float32 sum's order, and so an output's bytes, depends on them)."""
     return {"python": platform.python_version(), **{p: _version(p) for p in ("torch", "numpy", "snakemake",
-                                                                             "flowmo")}}
+                                                                             "flowmo")}, **_builds()}
+
+
+def _builds() -> dict:
+    out = {"torch_blas": None, "torch_cuda": None, "numpy_blas": None}
+    try:
+        import torch
+
+        found = re.search(r"BLAS_INFO=([\w.-]+)", torch.__config__.show())
+        out["torch_blas"], out["torch_cuda"] = (found.group(1) if found else None), torch.version.cuda
+    except (ImportError, AttributeError):
+        pass
+    try:
+        import numpy as np
+
+        blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        out["numpy_blas"] = f"{blas.get('name')} {blas.get('version')}".strip()
+    except (ImportError, KeyError, TypeError, AttributeError):
+        pass
+    return out
 
 
 def profile(run_config, files, root=REPO_ROOT) -> dict:

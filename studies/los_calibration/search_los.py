@@ -35,7 +35,8 @@ import numpy as np
 from flowmo.config import REPO_ROOT
 from flowmo.io import write_csv
 from flowmo.names import FLOW_FAMILIES, LABELS, TASKS
-from flowmo.paper.values import TABLE1
+from flowmo.paper.values import TABLE1, TABLE1_QUANTITIES
+from flowmo.plan.calibration import LOS_SEARCH_METHODS, LOS_SEARCH_OBJECTIVE
 from flowmo.plan.cell import grid_episodes
 from flowmo.plan.los import LOSSettings
 from flowmo.plan.runner import run_los
@@ -44,7 +45,9 @@ from flowmo.stats import wilson
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
 from studies.common import load_profiles, profile_option
 
-HONEST = ("pid_los", "noflow_los", "estimator_los")
+HONEST = LOS_SEARCH_METHODS  # the entries it fits, named once in the package (the claims mark them "fitted")
+#: The objective's columns of a Table 1 entry (success %, distance, energy, steps)
+OBJECTIVE = tuple(i for i, (q, _) in enumerate(TABLE1_QUANTITIES) if q in LOS_SEARCH_OBJECTIVE)
 PER_BOAT = ("cruise", "slow_radius", "turn_limit")  # settings with a value per boat
 TRIANGLE_ONLY = ("cross_track_sway", "cross_track_damping")
 COLUMNS = ("boat", "episodes", *PER_BOAT, *TRIANGLE_ONLY, "method", "success_pct", "lo_pct", "hi_pct",
@@ -62,7 +65,7 @@ def objective(boat: str, entries: dict) -> float:
     """PROTOCOL 15's objective: the summed squared relative error of distance, energy and steps over the
     honest controllers; ``entries``: method -> (success %, distance, energy, steps)."""
     return float(sum(((entries[m][q] - TABLE1[(m, boat)][q]) / TABLE1[(m, boat)][q]) ** 2
-                     for m in HONEST for q in (1, 2, 3)))
+                     for m in HONEST for q in OBJECTIVE))
 
 
 def settings_at(base: dict, boat: str, point: dict) -> LOSSettings:

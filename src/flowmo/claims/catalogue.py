@@ -11,6 +11,7 @@ import numpy as np
 from flowmo.claims.verdicts import NEAR_ZERO, POSITIVE_CONTROL, Value
 from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_METHODS, PAPER_MODELS
 from flowmo.paper import values as P
+from flowmo.plan.calibration import fitted_entries
 from flowmo.stats import Boot, Est, gain_pct, least, most
 
 
@@ -28,6 +29,7 @@ class Claim:
     test: Callable | None = None     # Evidence -> (p in the claim's direction, p against it): decides in place
     #                                  of the effect's interval (a permutation test)
     control: Callable | None = None  # Evidence -> (held?, why): a positive control the verdict needs
+    fitted: bool = False             # a value a calibration fitted to the paper's: never counted as reproduced
 
 
 PRED, ABL, PROBES, PLAN = ("results/eval/errors/{model}.npz", "results/eval/errors/ablation.npz",
@@ -35,6 +37,8 @@ PRED, ABL, PROBES, PLAN = ("results/eval/errors/{model}.npz", "results/eval/erro
 PAIRED = "paired bootstrap over test episodes"
 PLAN_BOOT = "bootstrap over the shared episodes (stratified by cell, paired across methods)"
 QUANTITIES = tuple(q for q, _ in P.TABLE1_QUANTITIES)
+FITTED_NOTE = ("fitted: the LOS search of PROTOCOL 15 calibrated the controllers' unstated details against this "
+               "entry, so a value within tolerance is not evidence that it reproduces")
 _Q_KIND = {"success_pct": "success", "final_distance": "distance", "energy": "energy", "steps": "steps"}
 _Q_LABEL = {"success_pct": "success %", "final_distance": "final distance", "energy": "energy", "steps": "steps"}
 
@@ -163,9 +167,11 @@ def _table1(m: str, b: str, q: str) -> Claim:
             ours = ev.quantity(m, b, q).est()
         return [Value(f"{LABELS[m]}, {b}, {_Q_LABEL[q]}", ours, P.TABLE1[(m, b)][QUANTITIES.index(q)], _Q_KIND[q])]
 
+    fitted = (m, b, q) in fitted_entries()
     return Claim(f"table1_{m}_{b}_{q}", "Table 1", f"Table 1: {LABELS[m]}, {b}, {_Q_LABEL[q]}", PLAN,
                  "Wilson interval" if q == "success_pct" else f"{PLAN_BOOT} of the mean",
-                 "planning" if m in PAPER_MODELS else "los", values=value)
+                 "planning" if m in PAPER_MODELS else "los", values=value, fitted=fitted,
+                 note=(lambda ev: FITTED_NOTE) if fitted else (lambda ev: ""))
 
 
 def _bold(block: tuple, b: str, q: str, better: str) -> Claim | None:

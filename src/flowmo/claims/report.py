@@ -34,7 +34,7 @@ def judge(ev: Evidence, paper_cfg: dict) -> list[dict]:
         test = c.test(ev) if c.test is not None else None
         control = c.control(ev) if c.control is not None else (True, "")
         out.append({"claim": c, "effect": eff, "values": values, "comparable": ok, "magnitude": magnitude(values, ok),
-                    "verdict": verdict(eff, values, ok, test, control), "note": c.note(ev)})
+                    "verdict": verdict(eff, values, ok, test, control, c.fitted), "note": c.note(ev)})
     return out
 
 
@@ -84,7 +84,9 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
     # the summary first, in two lines (`head -2 results/claims.md`): the title, then Table 1's line
     out = [f"# {lines[0]}", f"**{lines[1]}**", "",
            "Verdicts (`flowmo.claims`, paper/PROTOCOL.md): *reproduced*: the claim's direction is "
-           "significant at 95 % and its values are within tolerance of the paper's; *direction*: significant, "
+           "significant at 95 % and its values are within tolerance of the paper's; *fitted*: a Table 1 entry that "
+           "a calibration fitted to the paper's value (PROTOCOL 15), within tolerance, never counted as reproduced; "
+           "*direction*: significant, "
            "values outside tolerance or not comparable at this profile; *direction, magnitude not reproduced*: "
            "significant at a comparable profile, a value far outside its tolerance (its whole interval beyond "
            "the tolerance table's `far` band); *inconclusive*: the interval spans no effect, or a positive "

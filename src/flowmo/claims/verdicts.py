@@ -58,7 +58,10 @@ NEAR_ZERO = 0.1  # a probe R^2 below this is "near-zero"
 POSITIVE_CONTROL = NEAR_ZERO
 ALPHA = 0.025  # one-sided level of a permutation test's verdict: two-sided 5 %, as the 95 % intervals
 MAGNITUDE_FAR = "direction, magnitude not reproduced"
-VERDICTS = ("reproduced", "direction", MAGNITUDE_FAR, "inconclusive", "contradicted", "not comparable")
+#: A Table 1 entry that a calibration fitted to the paper's value (``flowmo.plan.calibration.fitted_entries``)
+#: and that lands within tolerance: "fitted", never "reproduced". One outside it keeps its verdict.
+FITTED = "fitted"
+VERDICTS = ("reproduced", FITTED, "direction", MAGNITUDE_FAR, "inconclusive", "contradicted", "not comparable")
 #: What "comparable" means: the run's config equals ``config/paper.yaml`` on a claim's paths: the paper's
 #: protocol as this artifact implements it, which makes these choices in every profile (paper/PROTOCOL.md).
 ARTIFACT_CHOICES = (
@@ -146,9 +149,16 @@ def magnitude(values: list[Value], is_comparable: bool) -> str:
     return "far outside" if any(v.far() for v in values) else "outside"
 
 
-def verdict(effect: Est | None, values: list[Value], is_comparable: bool, test=None, control=(True, "")) -> str:
+def verdict(effect: Est | None, values: list[Value], is_comparable: bool, test=None, control=(True, ""),
+            fitted: bool = False) -> str:
     """A claim's verdict from its effect's interval (or its permutation ``test``'s one-sided p values), its
-    values and whether the run's protocol for it is the paper's; ``control``: its positive control's outcome."""
+    values and whether the run's protocol for it is the paper's; ``control``: its positive control's outcome;
+    ``fitted``: its values were calibrated against the paper's (``FITTED`` in place of "reproduced")."""
+    got = _verdict(effect, values, is_comparable, test, control)
+    return FITTED if fitted and got == "reproduced" else got
+
+
+def _verdict(effect, values, is_comparable, test, control) -> str:
     if effect is not None or test is not None:
         if test is not None:
             p_for, p_against = test
@@ -175,13 +185,30 @@ def _fmt(x: float) -> str:
     return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.4g}"
 
 
+def distance(v: Value) -> str:
+    """How far our value lies from the paper's: the difference (points for success, the value's unit else) and,
+    for a relative kind, its share of the paper's value."""
+    if not np.isfinite(v.ours.value):
+        return "no value"
+    d = v.ours.value - v.paper
+    _, relative, _, _ = TOLERANCES[v.kind]
+    unit = " points" if v.kind == "success" else ""
+    fmt = "{:+,.0f}" if v.kind in ("count", "params") else ("{:+.1f}" if v.kind in ("success", "energy", "steps")
+                                                             else "{:+.3f}")
+    text = fmt.format(d) + unit
+    if relative and v.paper != 0:
+        text += f" ({100 * d / abs(v.paper):+.0f} %)"
+    return text
+
+
 def value_text(v: Value, is_comparable: bool) -> str:
     lo, hi = v.band()
     tol = "exact" if v.kind == "count" else f"[{_fmt(lo)}, {_fmt(hi)}]"
     mark = ("within" if v.within() else "outside") if is_comparable else "not comparable at this profile"
     fmt = "{:,.0f}" if v.kind in ("count", "params") else ("{:.1f}" if v.kind in ("success", "energy", "steps")
                                                             else "{:.3f}")
-    return f"{v.label}: {v.ours.text(fmt)} vs paper {_fmt(v.paper)} (tolerance {tol}: {mark})"
+    return (f"{v.label}: {v.ours.text(fmt)} vs paper {_fmt(v.paper)}, {distance(v)} from it (tolerance {tol}: "
+            f"{mark})")
 
 
 def tally(rows, profile: str) -> list[str]:

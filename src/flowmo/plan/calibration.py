@@ -22,6 +22,20 @@ from flowmo.plan.cell import PlanError, cell_episodes, read_cells
 from flowmo.sim import top_speed
 from flowmo.stats import wilson
 
+#: The search of the LOS controllers' unstated details (PROTOCOL 15, studies/los_calibration/search_los.py) fitted
+#: these Table 1 entries: the honest controllers' final distance, energy and steps (its objective) and their success
+#: (its constraint), on both boats; Oracle-Flow LOS was left out. The claims check marks each of them "fitted":
+#: a value fitted to the paper's is not evidence that it reproduces.
+LOS_SEARCH_METHODS = ("pid_los", "noflow_los", "estimator_los")
+LOS_SEARCH_OBJECTIVE = ("final_distance", "energy", "steps")
+LOS_SEARCH_CONSTRAINT = ("success_pct",)
+
+
+def fitted_entries() -> set[tuple[str, str, str]]:
+    """The (method, boat, quantity) entries of Table 1 that the LOS search fitted."""
+    return {(m, b, q) for m in LOS_SEARCH_METHODS for b in BOATS for q in (*LOS_SEARCH_CONSTRAINT,
+                                                                         *LOS_SEARCH_OBJECTIVE)}
+
 #: The paper's LOS block of Table 1: success %, final distance, energy, steps, per (controller, boat).
 PAPER_LOS = {key: row for key, row in TABLE1.items() if key[0] in LOS_METHODS}
 #: Edges of the flow-strength bins (the last is open).

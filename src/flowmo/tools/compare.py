@@ -18,8 +18,15 @@ whole ``results/`` folders compare the same way (a change whose effect is the qu
 folder that holds ``plan/episodes.csv`` adds the exact McNemar test of each learned method against FlowMo-WM on
 the same episodes.
 
-Exit status 0 whatever the values (the tool reports, it does not judge); 2, naming the file, when a summary
-is missing or malformed.
+It ends with the tolerance's verdict, each value outside it named. The tolerance: on one machine kind (the
+manifests' CPU model, clock, vector flags and torch's kernel level agree), each of the run's values must be the
+reference's, as the CSV writes it (one kind trains the same models and everything after training is deterministic
+given them, so a value that moved at all, even inside its interval, is a different run); across kinds, where the
+float32 kernels differ and the models with them, each value's 95 % interval must overlap the reference's. Values: every model's error at every horizon, every method's success per boat, task
+and flow family, every claim's effect.
+
+Exit status 0 when every value is within the tolerance (or with ``--save``); 1 when any is outside it; 2, naming
+the file, when a summary is missing or malformed.
 """
 
 from __future__ import annotations
@@ -38,7 +45,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def main(args) -> int:
-    from flowmo.compare import compare, mcnemar_lines, read_run, save_reference
+    from flowmo.compare import compare, mcnemar_lines, read_run, save_reference, tolerance_lines
 
     if args.save:
         for rel, size in save_reference(args.run, args.reference):
@@ -50,4 +57,6 @@ def main(args) -> int:
         lines = mcnemar_lines(root)
         if lines:
             print("\n" + "\n".join(lines))
-    return 0
+    lines, outside = tolerance_lines(ref, run)
+    print("\n" + "\n".join(lines))
+    return 1 if outside else 0
