@@ -22,8 +22,9 @@ It ends with the tolerance's verdict, each value outside it named. The tolerance
 manifests' CPU model, clock, vector flags and torch's kernel level agree), each of the run's values must be the
 reference's, as the CSV writes it (one kind trains the same models and everything after training is deterministic
 given them, so a value that moved at all, even inside its interval, is a different run); across kinds, where the
-float32 kernels differ and the models with them, each value's 95 % interval must overlap the reference's. Values: every model's error at every horizon, every method's success per boat, task
-and flow family, every claim's effect.
+float32 kernels differ and the models with them, each value's 95 % interval must overlap the reference's. The
+values: every model's error at every horizon, every method's success per boat, task and flow family, every
+claim's effect.
 
 Exit status 0 when every value is within the tolerance (or with ``--save``); 1 when any is outside it; 2, naming
 the file, when a summary is missing or malformed.
