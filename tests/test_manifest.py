@@ -130,6 +130,7 @@ X86 = """processor\t: 0
 vendor_id\t: GenuineIntel
 model name\t: Planted Xeon @ 2.50GHz
 cpu MHz\t\t: 2445.414
+bogomips\t: 4890.82
 flags\t\t: fpu vme pae sse sse2 ssse3 sse4_1 sse4_2 avx avx2 fma f16c avx512f avx512bw avx512_vnni amx_tile pae
 vmx flags\t: vnmi preemption_timer
 bugs\t\t: spectre_v1
@@ -169,20 +170,22 @@ def test_cpuinfo_reads_the_first_processors_model_and_flags(tmp_path):
 
 
 def test_machine_flags_avx2_and_avx512_from_cpuinfo(tmp_path):
-    m = machine(planted(tmp_path, "x86", X86))
+    m = machine(planted(tmp_path, "x86", X86), cpufreq=tmp_path / "no-cpufreq")
     assert (m["cpu"], m["avx2"], m["avx512"], m["vector_flags"]) == ("Planted Xeon @ 2.50GHz", True, True, X86_VECTOR)
     assert m["cores"] == os.cpu_count() and m["system"] == platform.system() and m["arch"] == platform.machine()
     assert m["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
-    avx2_only = machine(planted(tmp_path, "avx2", X86.replace(" avx512f", "")))
+    avx2_only = machine(planted(tmp_path, "avx2", X86.replace(" avx512f", "")), cpufreq=tmp_path / "no-cpufreq")
     assert (avx2_only["avx2"], avx2_only["avx512"]) == (True, False)  # avx512bw alone is not AVX-512 Foundation
-    assert (m["cpu_mhz"], m["avx512_bf16"]) == (2445, False)  # the clock tells kinds named alike apart
+    assert (m["cpu_mhz"], m["avx512_bf16"]) == (2445, False)  # half the BogoMIPS: the nominal clock, not the moment's
+    (tmp_path / "max_freq").write_text("2600000\n")
+    assert machine(planted(tmp_path, "x86", X86), cpufreq=tmp_path / "max_freq")["cpu_mhz"] == 2600  # cpufreq's
     bf16 = machine(planted(tmp_path, "bf16", X86.replace(" amx_tile", " avx512_bf16 amx_tile", 1)))
     assert bf16["avx512_bf16"] is True and "avx512_bf16" in bf16["vector_flags"]
-    arm = machine(planted(tmp_path, "arm", ARM))
+    arm = machine(planted(tmp_path, "arm", ARM), cpufreq=tmp_path / "no-cpufreq")
     assert (arm["avx2"], arm["avx512"], arm["vector_flags"]) == (False, False, ["asimd", "sve"])
     assert arm["cpu"]  # no model name in the file: the platform's
     assert arm["cpu_mhz"] is None  # an ARM cpuinfo gives no clock
-    none = machine(tmp_path / "missing")
+    none = machine(tmp_path / "missing", cpufreq=tmp_path / "no-cpufreq")
     assert (none["avx2"], none["avx512"], none["vector_flags"], none["cpu_mhz"]) == (None, None, None, None)
 
 

@@ -10,7 +10,7 @@ import pytest
 from flowmo.figures import entries
 from flowmo.stages import PACKAGE, STAGES, module_files
 
-CODE_STAGES = [*entries(), "paper_numbers", "claims", "manifest"]
+CODE_STAGES = [*entries(), "paper_numbers", "claims", "manifest", "summary"]
 
 
 def loaded(module: str) -> set[str]:

@@ -70,7 +70,7 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     render.write_text(base.replace("size: 24", "size: 32"))
     # what reads the evaluation, and what reads the planning summary (tables, figures, numbers, claims, and
     # with TeX Live the paper)
-    reports = {"paper_numbers", "claims"} | ({"paper"} if shutil.which("latexmk") else set())
+    reports = {"paper_numbers", "claims", "summary"} | ({"paper"} if shutil.which("latexmk") else set())
     # every model's evaluation outside the training distribution reads its checkpoint and the eval settings
     ood = {"evaluate_ood", "summarize_ood", "fig_ood_strength"}
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
@@ -225,6 +225,15 @@ def test_tables_figures_numbers_and_claims(workdir):
     assert planned(workdir, TEST_PROFILE) == {}, "the same bytes again: nothing to do"
 
 
+def test_the_results_page_is_made_from_the_runs_own_summaries(workdir):
+    from flowmo.summary import page
+
+    text = (workdir / "results" / "summary.md").read_text()
+    assert text == page(workdir / "results")
+    assert text.startswith("# Results of the test run\n\n- commit: `")
+    assert "| the shared planner over the true simulator (the ceiling) |" in text, "the test profile plans the ceiling"
+
+
 def test_models_and_parameter_table(workdir):
     from flowmo.checkpoints import load_model
 
@@ -283,7 +292,7 @@ def test_editing_a_shared_module_reruns_exactly_the_outputs_whose_code_imports_i
             p.write_bytes(text)
     direct = _code_stages(touched, repo)
     assert {"fig_failure_by_flow", "tab_ceiling", "claims"} <= direct, "these import common.py or stats.py"
-    downstream = {"paper_numbers"} | ({"paper"} if shutil.which("latexmk") else set())  # they read the claims
+    downstream = {"paper_numbers", "summary"} | ({"paper"} if shutil.which("latexmk") else set())  # read the claims
     assert got == {"all"} | direct | downstream
     assert planned(workdir, TEST_PROFILE) == {}, "the same bytes again: nothing to do"
 

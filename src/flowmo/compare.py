@@ -24,6 +24,8 @@ from pathlib import Path
 from flowmo.errors import FlowmoError
 
 PREDICTION, PLANNING, CLAIMS, MANIFEST = "eval/prediction.csv", "plan/summary.csv", "claims.csv", "manifest.json"
+#: The planner's ceiling's summary (``flowmo.plan.cell.summarize``): the planning summary's columns.
+CEILING = "plan/ceiling_summary.csv"
 #: The files a reference holds, as paths below a run's ``results/``.
 REFERENCE_FILES = (PREDICTION, PLANNING, CLAIMS, MANIFEST)
 #: The columns each CSV must have (its writer's; ``tests/test_compare.py`` holds them to the writers').
@@ -79,12 +81,12 @@ def _rows(root: Path, rel: str) -> list[dict]:
 
     path = Path(root) / rel
     if not path.is_file():
-        raise CompareError(f"{path}: missing (a run's {rel}, or a reference made by `compare_runs.py --save`)")
+        raise CompareError(f"{path}: missing (a run's {rel}, or a reference made by `flowmo compare --save`)")
     try:
         header, rows = read_csv_rows(path, CompareError)
     except UnicodeDecodeError as e:
         raise CompareError(f"{path}: not a text CSV ({e})") from None
-    lacking = [c for c in COLUMNS[rel] if c not in header]
+    lacking = [c for c in COLUMNS[PLANNING if rel == CEILING else rel] if c not in header]
     if lacking:
         raise CompareError(f"{path}: lacks the column(s) {', '.join(lacking)} (header: {','.join(header)})")
     if not rows:
@@ -113,13 +115,14 @@ def read_prediction(root) -> dict:
     return out
 
 
-def read_planning(root) -> dict:
+def read_planning(root, rel: str = PLANNING) -> dict:
     """{(method, boat, task, flow): {"success": Interval in %, Wilson's, "successes", "episodes",
-    "final_distance", "energy", "steps"}} from ``plan/summary.csv``."""
+    "final_distance", "energy", "steps"}} from ``plan/summary.csv`` (or ``rel``, a summary of its columns: the
+    ceiling's)."""
     from flowmo.stats import wilson
 
-    path, out = Path(root) / PLANNING, {}
-    for i, r in enumerate(_rows(root, PLANNING), 1):
+    path, out = Path(root) / rel, {}
+    for i, r in enumerate(_rows(root, rel), 1):
         n, k = _number(path, i, r, "episodes"), _number(path, i, r, "successes")
         if not (n >= 1 and 0 <= k <= n and n.is_integer() and k.is_integer()):  # not nan, not inf
             raise CompareError(f"{path}: row {i}: {r['successes']!r} successes of {r['episodes']!r} episodes")
@@ -143,7 +146,7 @@ def read_claims(root) -> dict:
 def read_manifest(root) -> dict:
     path = Path(root) / MANIFEST
     if not path.is_file():
-        raise CompareError(f"{path}: missing (the claims rule writes it; a reference made by `compare_runs.py "
+        raise CompareError(f"{path}: missing (the claims rule writes it; a reference made by `flowmo compare "
                            f"--save` holds it)")
     try:
         m = json.loads(path.read_text())

@@ -118,23 +118,29 @@ def _cpuinfo(path="/proc/cpuinfo") -> tuple[str | None, list[str] | None]:
     return name, (sorted(set(flags.split())) if flags is not None else None)
 
 
-def _cpu_mhz(path="/proc/cpuinfo") -> int | None:
-    """The first processor's clock as the kernel reports it (``cpu MHz``), to the MHz; a virtual machine's model
-    name often says only "AMD EPYC", and the clock tells its kinds apart."""
+def _cpu_mhz(path="/proc/cpuinfo", cpufreq="/sys/devices/system/cpu/cpu0/cpufreq/cpuinfo_max_freq") -> int | None:
+    """The CPU's nominal clock [MHz], stable from run to run (unlike ``cpu MHz``, the clock of the moment): the
+    kernel's cpufreq maximum where it has one, else, on x86, half the BogoMIPS (the time-stamp counter's rate).
+    A virtual machine's model name often says only "AMD EPYC", and the clock tells its kinds apart."""
     try:
-        return round(float((_cpuinfo_fields(path) or {})["cpu mhz"]))
+        return round(int(Path(cpufreq).read_text()) / 1000)
+    except (OSError, ValueError):
+        pass
+    fields = _cpuinfo_fields(path) or {}
+    try:
+        return round(float(fields["bogomips"]) / 2) if "flags" in fields else None
     except (KeyError, ValueError):
         return None
 
 
-def machine(cpuinfo="/proc/cpuinfo") -> dict:
+def machine(cpuinfo="/proc/cpuinfo", cpufreq="/sys/devices/system/cpu/cpu0/cpufreq/cpuinfo_max_freq") -> dict:
     """The CPU (model, clock, vector flags, torch's kernel level, logical cores) and the GPUs this process sees."""
     name, flags = _cpuinfo(cpuinfo)
     return {
         "system": platform.system(),
         "arch": platform.machine(),
         "cpu": name or platform.processor() or platform.machine() or None,
-        "cpu_mhz": _cpu_mhz(cpuinfo),
+        "cpu_mhz": _cpu_mhz(cpuinfo, cpufreq),
         "cores": os.cpu_count(),
         "avx2": None if flags is None else "avx2" in flags,
         "avx512": None if flags is None else "avx512f" in flags,

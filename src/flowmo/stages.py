@@ -116,6 +116,8 @@ STAGES = {
     # run by the claims rule after the claims check: the run manifest beside results/claims.csv
     "manifest": Stage("flowmo.manifest:write_manifest", "the run manifest: commit, profile and config "
                       "fingerprint, machine, versions, the models' training devices"),
+    "summary": Stage("flowmo.summary:write_summary", "the run's results page: its headline numbers beside the "
+                     "paper's, what it reproduces and how far it is from the paper"),
     "paper": Stage("flowmo.paper.build:build_paper", "the paper's PDF with latexmk"),
     "conda_env": Stage("flowmo.condaenv:write_conda_env", "the rules' conda environment from environment.lock"),
     "inspect_dataset": Stage("flowmo.data:describe_dataset", "verify a dataset against its manifest"),

@@ -90,6 +90,28 @@ rule claims:
         "flowmo manifest {params.manifest} --out manifest={output.manifest} >> {log} 2>&1"
 
 
+# The run's results page: its commit, profile and machine, its headline numbers beside the paper's and the distance
+# between them, from the summaries a reference keeps (flowmo.summary).
+rule summary:
+    input:
+        prediction="results/eval/prediction.csv",
+        planning="results/plan/summary.csv",
+        ceiling="results/plan/ceiling_summary.csv",
+        claims="results/claims.csv",
+        manifest="results/manifest.json",
+        module=figure_module("summary"),
+    output:
+        "results/summary.md",
+    log:
+        "results/logs/paper/summary.log",
+    benchmark:
+        "results/benchmarks/paper/summary.tsv"
+    conda:
+        CONDA_ENV
+    shell:
+        "flowmo summary --in results=results --out md={output} > {log} 2>&1"
+
+
 from flowmo.paper.build import paper_inputs
 
 PAPER_TEX = here(os.path.join(workflow.basedir, "..", "paper", "flowmo-wm.tex"))
