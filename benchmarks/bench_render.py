@@ -20,8 +20,15 @@ new memory (1.5 GB for 20,000 frames at 160); in a VM that hands freed memory
 back to the host (free page reporting) some calls touch memory the host must map
 again and run many times slower, which shows in the median.  PIL's loop reuses
 one cache-resident image.  Each case gets --warmup untimed runs; then the cases
-take turns, --repeats rounds, so load changes hit all of them alike.  Reported:
-frames/s of the best run (median in brackets).  Example (before/after):
+take turns, --repeats rounds, so load changes hit all of them alike; each timed
+call comes right after an untimed call of the same case, since a render that
+follows a long single-threaded stretch (PIL's loops) finds torch's worker threads
+asleep and runs up to 1.4x slower at 32 px, which would otherwise always fall on
+the case after PIL.  Reported: frames/s of the best run (median in brackets).
+When --threads equals the cores and another process keeps one of them busy,
+each of torch's parallel steps waits for a time slice, and small renders slow
+down many times (the header prints the load average): compare numbers from a
+quiet machine.  Example (before/after):
 
     git show HEAD:src/flowmo/render.py > /tmp/render_before.py
     PYTHONPATH=src python benchmarks/bench_render.py --n 4000 --threads 2 --baseline /tmp/render_before.py
@@ -33,6 +40,7 @@ import argparse
 import functools
 import importlib.util
 import math
+import os
 import platform
 import time
 
@@ -46,13 +54,15 @@ from flowmo.sim.vehicles import BOATS, MORPHOLOGIES
 
 
 def time_cases(cases, repeats: int, warmup: int) -> dict[str, list[float]]:
-    """Seconds of each ``(name, fn, sync)`` case's calls: ``warmup`` untimed calls each, then ``repeats`` rounds."""
+    """Seconds of each ``(name, fn, sync)`` case's calls: ``warmup`` untimed calls each, then ``repeats`` rounds,
+    in which each timed call comes right after an untimed call of the same case."""
     for _, fn, _ in cases:
         for _ in range(warmup):
             fn()
     times = {name: [] for name, _, _ in cases}
     for _ in range(repeats):
         for name, fn, sync in cases:
+            fn()  # untimed: the timed call then finds the state its own case leaves, whatever ran before
             if sync:
                 sync()
             t0 = time.perf_counter()
@@ -134,7 +144,8 @@ def main(argv=None) -> None:
     print(f"flowmo.render benchmark: N={n} poses, boat={args.boat}, torch threads={torch.get_num_threads()}, "
           f"torch {torch.__version__}, numpy {np.__version__}, {platform.processor() or platform.machine()}, "
           f"torch-in device={device}" + (f", baseline={args.baseline}" if args.baseline else ""))
-    print(f"frames/s = N / best of {args.repeats} timed runs (median in brackets); a fresh output per call")
+    print(f"frames/s = N / best of {args.repeats} timed runs (median in brackets); a fresh output per call; "
+          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs at the start (others' work skews times)")
 
     for size in args.sizes:
         print(f"size {size} x {size}:")

@@ -266,16 +266,24 @@ def test_batch_equals_frame_by_frame(rng, monkeypatch, size):
             np.testing.assert_array_equal(render(poses, spec, size), alone)
 
 
-def test_fresh_plain_output(rng):
-    """Every call returns a new, plainly allocated contiguous array of exactly its own size."""
+@pytest.mark.parametrize("huge_pages", [False, True])
+def test_fresh_plain_output(rng, monkeypatch, huge_pages):
+    """Every call returns a new contiguous array of exactly its own size, whether from ``torch.empty`` or, for a
+    large CPU output, from a map on transparent huge pages; both give the same bytes."""
     poses = random_poses(rng, 300)
+    want = render(poses, "twin", 160)
+    if huge_pages:
+        monkeypatch.setattr(render_mod, "_HUGE_PAGE_MIN_BYTES", 1)
     a = render(torch.from_numpy(poses), "twin", 160)
     b = render(torch.from_numpy(poses), "twin", 160)
     assert a.is_contiguous() and a.untyped_storage().nbytes() == a.numel()
     assert a.untyped_storage().data_ptr() != b.untyped_storage().data_ptr()
-    np.testing.assert_array_equal(a.numpy(), b.numpy())
+    np.testing.assert_array_equal(a.numpy(), want)
+    np.testing.assert_array_equal(b.numpy(), want)
     c = render(poses, "twin", 160)
     assert c.flags.c_contiguous and c.flags.writeable and not np.shares_memory(c, render(poses, "twin", 160))
+    np.testing.assert_array_equal(c, want)
+    c[0, 0, 0] = 0  # the caller's to write
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")

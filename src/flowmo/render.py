@@ -37,23 +37,29 @@ Conventions
 * Deterministic: a frame depends only on its own pose, boat and size, never on
   the rest of the batch, and numpy and torch (CPU) inputs give the same bytes.
 
-Speed: the output is one plain ``torch.empty`` array, filled with the background
-in one large copy per chunk of frames; the coverage is computed only in a fixed
-P x P pixel patch around each boat (P from the boat's radius plus the
-anti-aliasing margin; the patch is clamped inside the image, so it never writes
-out of bounds), with each edge's distance split into a column term (n_x X - d),
-(n, E, 1, P), and a row term (n_y Y), (n, E, P, 1), for all frames of one boat
-in the chunk at once (at most two groups); each group's patches are then written
-into the chunk's flat output with one ``scatter_`` of their bytes (unique
-indices: well defined, the same on every device).  No Python loop runs over
-frames.  All per-pixel arithmetic is elementwise float32 (trigonometry in
-float64), so a frame's bytes do not depend on its place in the batch.
+Speed: the output is one fresh contiguous array (a large CPU one on transparent
+huge pages: touching new memory then costs one page fault per 2 MiB instead of
+one per 4 KiB), filled with the background in one large copy per chunk of
+frames; the coverage is computed only in a fixed P x P pixel patch around each
+boat (P from the boat's radius plus the anti-aliasing margin; the patch is
+clamped inside the image, so it never writes out of bounds), with each edge's
+distance split into a column term (n_x X - d), (E, 1, P, n), and a row term
+(n_y Y), (E, P, 1, n), for all n frames of one boat in the chunk at once (at
+most two groups).  The frames are the last axis of every per-pixel array, the
+patches' bytes (P, P, 3, n) included, so each elementwise step is one long
+contiguous loop over the frames however small the patch (4 x 4 pixels at
+32 px).  Each group's patches are then written into the chunk's flat output
+with one ``scatter_`` of their bytes (unique indices: well defined, the same on
+every device).  No Python loop runs over frames.  All per-pixel arithmetic is elementwise float32
+(trigonometry in float64), so a frame's bytes do not depend on its place in the
+batch.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import mmap
 from collections.abc import Sequence
 
 import numpy as np
@@ -76,6 +82,9 @@ CHUNK_BYTES = 64 << 20
 CHUNK_MIN = 1024
 CHUNK_MAX = 8192
 CHUNK_CUDA = 16384
+#: CPU outputs of at least this many bytes are allocated on transparent huge pages.  Smaller ones come from the
+#: C heap, which hands a freed block to the next call without new page faults (glibc maps anything larger afresh).
+_HUGE_PAGE_MIN_BYTES = 32 << 20
 #: The paper's image side [px], at which ``hull_scale: auto`` draws the hull at its true size.
 PAPER_IMAGE_SIZE = int(PROTOCOL["image_size"])
 
@@ -134,6 +143,26 @@ def _background(size: int, device: torch.device) -> torch.Tensor:
     return torch.tensor(WATER, dtype=torch.uint8).repeat(size * size).to(device)
 
 
+def _new_output(nbytes: int, device: torch.device) -> torch.Tensor:
+    """A fresh, uninitialised flat uint8 tensor of ``nbytes`` on ``device``.
+
+    A CPU output of at least ``_HUGE_PAGE_MIN_BYTES`` is an anonymous private memory map advised onto
+    transparent huge pages: the background fill touches every byte of a fresh output, and on 4 KiB pages
+    that costs a page fault every 4 KiB (about 19 per 160 px frame), most of a large render's time.  Any
+    other output (smaller, on another device, or where the system refuses the advice) is a plain
+    ``torch.empty``.
+    """
+    if device.type == "cpu" and nbytes >= _HUGE_PAGE_MIN_BYTES and hasattr(mmap, "MADV_HUGEPAGE"):
+        try:
+            buf = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+            buf.madvise(mmap.MADV_HUGEPAGE)
+        except (OSError, ValueError):
+            pass
+        else:
+            return torch.frombuffer(buf, dtype=torch.uint8)  # the tensor keeps the map alive
+    return torch.empty(nbytes, dtype=torch.uint8, device=device)
+
+
 @functools.lru_cache(maxsize=64)
 def _patch_offsets(patch: int, size: int, device: torch.device) -> torch.Tensor:
     """(P * P * 3,) int64 offsets of a P x P patch's bytes from its first byte, row-major in a frame of ``size``."""
@@ -183,12 +212,12 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
     f32 = torch.float32
     # Trigonometry in float64 then rounded: the same float32 whatever the element's place in the batch.
     psi = pose[:, 2].double()
-    cos, sin = torch.cos(psi).to(f32)[:, None], torch.sin(psi).to(f32)[:, None]
-    ex = torch.tensor(edges[:, 0], dtype=f32, device=dev)
-    ey = torch.tensor(edges[:, 1], dtype=f32, device=dev)
+    cos, sin = torch.cos(psi).to(f32), torch.sin(psi).to(f32)  # (n,)
+    ex = torch.tensor(edges[:, 0], dtype=f32, device=dev)[:, None]
+    ey = torch.tensor(edges[:, 1], dtype=f32, device=dev)[:, None]
     # 0.5 + s d: folds the half-pixel of the coverage into each edge's column term.
-    ed = torch.tensor(0.5 + scale * edges[:, 2], dtype=f32, device=dev)
-    nwx = cos * ex - sin * ey  # (n, E+1) world normals
+    ed = torch.tensor(0.5 + scale * edges[:, 2], dtype=f32, device=dev)[:, None, None]
+    nwx = cos * ex - sin * ey  # (E+1, n) world normals
     nwy = sin * ex + cos * ey
     # Boat centre in pixel-index coordinates: column u = s x - 0.5, row v = s (10 - y) - 0.5.
     sx = pose[:, 0] * scale
@@ -197,26 +226,26 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
     row0 = torch.floor((size - 0.5 - reach) - sy) + 1.0
     col0 = col0.clamp_(0.0, float(size - patch))
     row0 = row0.clamp_(0.0, float(size - patch))
-    ramp = torch.arange(patch, dtype=f32, device=dev)
+    ramp = torch.arange(patch, dtype=f32, device=dev)[:, None]
     # Offsets of the patch's pixel centres from the boat centre, in pixels (x right, y up).
-    dx = (col0 + 0.5 - sx)[:, None] + ramp  # (n, P)
-    dy = ((size - 0.5) - row0 - sy)[:, None] - ramp  # (n, P)
+    dx = (col0 + 0.5 - sx) + ramp  # (P, n)
+    dy = ((size - 0.5) - row0 - sy) - ramp  # (P, n)
     # Inner coverage term per edge: 0.5 - sd = (0.5 + s d - n_x dx) - n_y dy.
-    colterm = ed[:, None] - nwx[:, :, None] * dx[:, None, :]  # (n, E+1, P)
-    rowterm = nwy[:, :, None] * dy[:, None, :]  # (n, E+1, P)
-    colterm = colterm[:, :, None, :]
-    rowterm = rowterm[:, :, :, None]
+    colterm = ed - nwx[:, None, :] * dx  # (E+1, P, n)
+    rowterm = nwy[:, None, :] * dy  # (E+1, P, n)
+    colterm = colterm[:, None, :, :]  # (E+1, 1, P, n): varies along a patch row
+    rowterm = rowterm[:, :, None, :]  # (E+1, P, 1, n): varies down a patch column
     n_edges = edges.shape[0] - 1
-    hull = colterm[:, 0] - rowterm[:, 0]  # (n, P, P)
+    hull = colterm[0] - rowterm[0]  # (P, P, n)
     tmp = torch.empty_like(hull)
     for e in range(1, n_edges):
-        torch.sub(colterm[:, e], rowterm[:, e], out=tmp)
+        torch.sub(colterm[e], rowterm[e], out=tmp)
         torch.minimum(hull, tmp, out=hull)
-    mark = torch.sub(colterm[:, n_edges], rowterm[:, n_edges])
+    mark = torch.sub(colterm[n_edges], rowterm[n_edges])
     torch.minimum(mark, hull, out=mark)
     hull.clamp_(0.0, 1.0)
     mark.clamp_(0.0, 1.0)
-    pix = torch.empty((n, patch, patch, 3), dtype=torch.uint8, device=dev)
+    pix = torch.empty((patch, patch, 3, n), dtype=torch.uint8, device=dev)
     tmp2 = torch.empty_like(hull)
     for c, (base, k_hull, k_mark) in enumerate(colours):
         # base + c_hull (HULL - WATER) + c_mark (MARK - HULL), as separate exactly rounded float32 ops
@@ -225,11 +254,12 @@ def _draw_group(out: torch.Tensor, frame_base: torch.Tensor, pose: torch.Tensor,
         if k_mark != 0.0:
             tmp.add_(torch.mul(mark, k_mark, out=tmp2))
         tmp.add_(base + 0.5)  # round half up by truncation; values lie in [0.5, 255.5)
-        pix[..., c].copy_(tmp)
-    # Flat byte index of every patch byte: the patch's first byte plus the fixed in-patch offsets.  Patches lie
-    # inside their frames and frames do not overlap, so the indices are unique and the scatter is well defined.
+        pix[:, :, c].copy_(tmp)
+    # Flat byte index of every patch byte, in the patches' (P, P, 3, n) order: the fixed in-patch offset plus the
+    # patch's first byte.  Patches lie inside their frames and frames do not overlap, so the indices are unique
+    # and the scatter is well defined.
     first = (frame_base + row0.long() * size + col0.long()) * 3
-    idx = first[:, None] + _patch_offsets(patch, size, dev)
+    idx = _patch_offsets(patch, size, dev)[:, None] + first
     out.scatter_(0, idx.view(-1), pix.view(-1))
 
 
@@ -255,7 +285,7 @@ def _render_torch(poses: torch.Tensor, boat, size: int, hull_scale: float) -> to
         if _geometry(b, size, hull_scale)[1] > size:
             raise ValueError(f"size {size} is too small for the boats' patch (the hull drawn {hull_scale:g}x)")
     frame_px = size * size
-    flat = torch.empty(n * frame_px * 3, dtype=torch.uint8, device=dev)
+    flat = _new_output(n * frame_px * 3, dev)
     out = flat.view(n, size, size, 3)
     if n == 0:
         return out
