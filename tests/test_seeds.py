@@ -14,7 +14,7 @@ from flowmo.probes import seed_files
 #: The one-seed run's files that the second seed changes: the probes and the claims pool the seeds, the
 #: numbers, the probe table and the paper print them, and the run's manifest names its profile and every model.
 POOLED = ("results/eval/probes.csv", "results/tables/probes.", "results/claims.", "paper/generated/numbers.tex",
-          "paper/flowmo-wm.pdf", "results/manifest.json")
+          "paper/flowmo-wm.pdf", "results/manifest.json", "results/summary.md")
 
 
 def test_seed_folders_round_trip():
