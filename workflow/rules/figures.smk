@@ -1,9 +1,9 @@
 # Every table and figure of the paper from the results files (no rule here trains, evaluates or plans): one rule
 # for the figures and one for the tables, by wildcard. What each reads, its caption and the config it reads come
-# from their one list (flowmo.figures.FIGURES, TABLES; the helpers in common.smk). Each output is a file target
-# (`.venv/bin/snakemake --cores 2 figures/failure_by_flow.pdf`); the module that draws it and every project module
-# it imports (flowmo.stages.module_files, found from the code) are inputs, so an edit rebuilds exactly the outputs
-# whose code it is.
+# from their one list (flowmo.figures.FIGURES, TABLES; the helpers in common.smk). Each output is a file target,
+# as in `.venv/bin/snakemake --cores 2 figures/failure_by_flow.pdf`; the module that draws it and every project
+# module it imports (flowmo.stages.module_files, found from the code) are inputs, so an edit rebuilds exactly the
+# outputs whose code it is.
 
 
 rule figure:
