@@ -110,23 +110,25 @@ def _cpuinfo_fields(path="/proc/cpuinfo") -> dict[str, str] | None:
     return fields
 
 
-def _cpuinfo(path="/proc/cpuinfo") -> tuple[str | None, list[str] | None]:
-    """The CPU's model name and its flags from ``path`` (Linux); (None, None) where it cannot be read."""
-    fields = _cpuinfo_fields(path) or {}
+def _cpuinfo(path="/proc/cpuinfo", fields: dict | None = None) -> tuple[str | None, list[str] | None]:
+    """The CPU's model name and its flags from ``path`` (Linux), or from its ``fields`` already read; (None,
+    None) where it cannot be read."""
+    fields = (_cpuinfo_fields(path) if fields is None else fields) or {}
     name = next((fields[k] for k in ("model name", "hardware", "cpu model") if fields.get(k)), None)
     flags = fields.get("flags", fields.get("features"))
     return name, (sorted(set(flags.split())) if flags is not None else None)
 
 
-def _cpu_mhz(path="/proc/cpuinfo", cpufreq="/sys/devices/system/cpu/cpu0/cpufreq/cpuinfo_max_freq") -> int | None:
+def _cpu_mhz(fields: dict | None, cpufreq="/sys/devices/system/cpu/cpu0/cpufreq/cpuinfo_max_freq") -> int | None:
     """The CPU's nominal clock [MHz], stable from run to run (unlike ``cpu MHz``, the clock of the moment): the
     kernel's cpufreq maximum where it has one, else, on x86, half the BogoMIPS (the time-stamp counter's rate).
-    A virtual machine's model name often says only "AMD EPYC", and the clock tells its kinds apart."""
+    A virtual machine's model name often says only "AMD EPYC", and the clock tells its kinds apart. ``fields``:
+    the cpuinfo's (``_cpuinfo_fields``)."""
     try:
         return round(int(Path(cpufreq).read_text()) / 1000)
     except (OSError, ValueError):
         pass
-    fields = _cpuinfo_fields(path) or {}
+    fields = fields or {}
     try:
         return round(float(fields["bogomips"]) / 2) if "flags" in fields else None
     except (KeyError, ValueError):
@@ -135,12 +137,13 @@ def _cpu_mhz(path="/proc/cpuinfo", cpufreq="/sys/devices/system/cpu/cpu0/cpufreq
 
 def machine(cpuinfo="/proc/cpuinfo", cpufreq="/sys/devices/system/cpu/cpu0/cpufreq/cpuinfo_max_freq") -> dict:
     """The CPU (model, clock, vector flags, torch's kernel level, logical cores) and the GPUs this process sees."""
-    name, flags = _cpuinfo(cpuinfo)
+    fields = _cpuinfo_fields(cpuinfo)
+    name, flags = _cpuinfo(cpuinfo, fields)
     return {
         "system": platform.system(),
         "arch": platform.machine(),
         "cpu": name or platform.processor() or platform.machine() or None,
-        "cpu_mhz": _cpu_mhz(cpuinfo, cpufreq),
+        "cpu_mhz": _cpu_mhz(fields, cpufreq),
         "cores": os.cpu_count(),
         "avx2": None if flags is None else "avx2" in flags,
         "avx512": None if flags is None else "avx512f" in flags,

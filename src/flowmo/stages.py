@@ -14,6 +14,7 @@ renderer nor the planner. Cheap to import: no torch, no numpy.
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -248,9 +249,11 @@ def _module_path(name: str) -> Path | None:
     return None
 
 
-def _imported(path: Path, name: str) -> set[str]:
+@functools.cache
+def _imported(path: Path, name: str) -> frozenset[str]:
     """The project modules that module ``name`` (at ``path``) names in an import, anywhere in its code (a function's
-    own imports included), with each one's parent packages (importing ``a.b.c`` runs ``a`` and ``a.b`` first)."""
+    own imports included), with each one's parent packages (importing ``a.b.c`` runs ``a`` and ``a.b`` first).
+    Parsed once per file and process: the workflow asks for it for every table, figure and report job."""
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     out = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -267,7 +270,7 @@ def _imported(path: Path, name: str) -> set[str]:
         for full in names:
             parts = full.split(".")
             out |= {".".join(parts[:k]) for k in range(1, len(parts) + 1)}
-    return {m for m in out if _module_path(m) is not None}
+    return frozenset(m for m in out if _module_path(m) is not None)
 
 
 def module_files(module: str) -> list[Path]:
