@@ -3,6 +3,7 @@ and profile, the machine's CPU and GPUs, the versions and each model's training 
 repositories, planted /proc/cpuinfo texts and small model files written as training writes them: no workflow
 run."""
 
+import hashlib
 import json
 import os
 import platform
@@ -264,8 +265,9 @@ def test_models_read_each_model_files_model_seed_steps_and_training_device(tmp_p
     device = describe_device("cpu")
     assert device.endswith(("thread", "threads"))
     got = models({"flowmo": a, "lewm_seed2": str(b)})
-    assert got == {str(a): {"model": "flowmo", "train_seed": 0, "step": 7, "trained_on": device},
-                   str(b): {"model": "lewm", "train_seed": 2, "step": 5, "trained_on": device}}
+    sha = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in (a, b)}
+    assert got == {str(a): {"model": "flowmo", "train_seed": 0, "step": 7, "trained_on": device, "sha256": sha[a]},
+                   str(b): {"model": "lewm", "train_seed": 2, "step": 5, "trained_on": device, "sha256": sha[b]}}
     assert list(got) == sorted(got)
     resume = tmp_path / "ckpt.pt"
     save({"format": CKPT_FORMAT, "version": VERSION, "model": "flowmo", "step": 1}, resume)
@@ -312,13 +314,49 @@ def test_the_manifest_text_is_the_same_bytes_for_the_same_inputs(checkout, tmp_p
     assert not re.search(r"\d{4}-\d\d-\d\d|\d\d:\d\d:\d\d", first)
     assert str(tmp_path) not in first and str(repo.resolve()) not in first
     assert (m["format"], m["version"]) == (FORMAT, manifest.VERSION)
-    assert set(m) == {"format", "version", "repository", "profile", "machine", "software", "models"}
+    assert set(m) == {"format", "version", "repository", "profile", "machine", "software", "code", "models"}
     assert m["repository"] == {"commit": git(repo, "rev-parse", "HEAD"), "clean": True, "changes": [], "reason": None}
     assert m["profile"] == {"name": "test", "files": list(FILES), "fingerprint": run_config.stem.split("-", 1)[1],
                             "files_give_fingerprint": True, "training_seeds": [0]}
     assert m["machine"]["cpu"] == "Planted Xeon @ 2.50GHz" and m["machine"]["avx512"] is True
+    model_sha = hashlib.sha256((repo / "results/models/flowmo.pt").read_bytes()).hexdigest()
     assert m["models"] == {"results/models/flowmo.pt": {"model": "flowmo", "train_seed": 0, "step": 3,
-                                                        "trained_on": describe_device("cpu")}}
+                                                        "trained_on": describe_device("cpu"), "sha256": model_sha}}
+    # the code: the tracked files of src, workflow and config (here the two config files), each hashed
+    assert m["code"]["folders"] == ["src", "workflow", "config"]
+    assert m["code"]["files"] == {f: hashlib.sha256((repo / f).read_bytes()).hexdigest() for f in FILES}
+
+
+def test_the_code_hash_names_each_file_that_differs_from_the_checkout(checkout):
+    repo, _ = checkout
+    recorded = manifest.code(repo)
+    assert manifest.code_differences(recorded, repo) == {"changed": [], "missing": [], "added": []}
+    (repo / "config/test.yaml").write_text((repo / "config/test.yaml").read_text() + "# edited\n")
+    (repo / "config/config.yaml").unlink()
+    (repo / "workflow").mkdir()
+    (repo / "workflow/Snakefile").write_text("# new\n")
+    git(repo, "add", "-A")
+    assert manifest.code_differences(recorded, repo) == {"changed": ["config/test.yaml"],
+                                                        "missing": ["config/config.yaml"],
+                                                        "added": ["workflow/Snakefile"]}
+    assert manifest.code(repo)["sha256"] != recorded["sha256"]
+    # an untracked file is not code, in a git checkout; outside one, every file below the folders is
+    (repo / "src").mkdir()
+    (repo / "src/scratch.py").write_text("x = 1\n")
+    assert "src/scratch.py" not in manifest.code(repo)["files"]
+    shutil.rmtree(repo / ".git")
+    assert "src/scratch.py" in manifest.code(repo)["files"]
+
+
+def test_the_header_lines_name_commit_profile_machine_and_code(checkout, tmp_path):
+    repo, run_config = checkout
+    m = build_manifest(*FILES, run_config=run_config, repo=repo, cpuinfo=planted(tmp_path, "cpuinfo", X86),
+                       flowmo="results/models/flowmo.pt")
+    lines = manifest.header_lines(m)
+    assert lines[0] == f"- commit: `{git(repo, 'rev-parse', 'HEAD')[:12]}` (clean tree)"
+    assert lines[1].startswith("- profile: test (config/config.yaml + config/test.yaml), training seeds 0")
+    assert lines[2].startswith("- machine: Planted Xeon @ 2.50GHz") and "cores" in lines[2]
+    assert lines[-1] == f"- code: 2 files of src, workflow, config, sha256 `{m['code']['sha256'][:12]}`"
 
 
 def test_the_profile_says_whether_its_files_give_the_run_config(checkout):

@@ -14,7 +14,11 @@ Written by the claims rule beside ``results/claims.csv`` (``flowmo manifest``). 
   system without it), the kernels torch picked for it, its logical cores, and the GPUs this job sees, with the
   driver (torch.cuda, or nvidia-smi; null without one);
 * ``software``: the Python, torch, numpy, Snakemake and flowmo versions;
-* ``models``: each model file's model, training seed, steps and the device it was trained on (``trained_on``).
+* ``code``: the sha256 of every file of the code that makes results (``CODE_FOLDERS``: the package, the
+  workflow, the config files; git's tracked files where the checkout is a git repository, else every file), and
+  one sha256 of them all, so ``flowmo compare`` can say how many of them differ from a checkout's;
+* ``models``: each model file's model, training seed, steps, the device it was trained on (``trained_on``) and
+  its sha256.
 
 It holds no time and no path outside the repository but a config file's that lies there, so the same commit on
 the same machine gives the same bytes.
@@ -37,6 +41,8 @@ FORMAT = "flowmo-run-manifest"
 VERSION = 1
 #: The flags of /proc/cpuinfo that name vector instruction sets (x86's "flags", Arm's "Features").
 VECTOR_PREFIXES = ("sse", "ssse", "avx", "fma", "f16c", "amx", "asimd", "sve", "neon")
+#: The folders of the code that makes results, whose files the manifest hashes (``code``).
+CODE_FOLDERS = ("src", "workflow", "config")
 
 
 def profile_files(configfiles, command_line, root=REPO_ROOT) -> list[str]:
@@ -229,6 +235,49 @@ def _builds() -> dict:
     return out
 
 
+def sha256_file(path) -> str:
+    """The sha256 of a file's bytes, read in 1 MiB blocks."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _code_paths(root: Path) -> list[str]:
+    """The files below ``CODE_FOLDERS`` (repository-relative, sorted): git's tracked ones, else every file but
+    Python's caches."""
+    if shutil.which("git") is not None and (root / ".git").exists():
+        out = _git(root, "ls-files", "-z", "--", *CODE_FOLDERS)
+        if out.returncode == 0:
+            return sorted(p for p in out.stdout.split("\0") if p and (root / p).is_file())
+    return sorted(str(p.relative_to(root)) for folder in CODE_FOLDERS if (root / folder).is_dir()
+                  for p in (root / folder).rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+
+
+def code(root=REPO_ROOT) -> dict:
+    """``files``: each code file's sha256 by its repository-relative path (``_code_paths``); ``sha256``: the
+    sha256 of those lines ("<sha256>  <path>", sorted), one value for the whole."""
+    import hashlib
+
+    root = Path(root).resolve()
+    files = {p: sha256_file(root / p) for p in _code_paths(root)}
+    whole = hashlib.sha256("".join(f"{h}  {p}\n" for p, h in files.items()).encode()).hexdigest()
+    return {"folders": list(CODE_FOLDERS), "sha256": whole, "files": files}
+
+
+def code_differences(recorded: dict, root=REPO_ROOT) -> dict:
+    """The code files whose bytes differ between a manifest's ``code`` and the checkout at ``root``: ``changed``
+    (in both, other bytes), ``missing`` (recorded, not in the checkout) and ``added`` (in the checkout only), each
+    a sorted list of paths."""
+    now = code(root)["files"]
+    was = recorded.get("files", {})
+    return {"changed": sorted(p for p in was if p in now and now[p] != was[p]),
+            "missing": sorted(p for p in was if p not in now), "added": sorted(p for p in now if p not in was)}
+
+
 def profile(run_config, files, root=REPO_ROOT) -> dict:
     """The profile of the run config ``run_config`` (a ``write_run_config`` file) and the ``files`` it merged."""
     from flowmo.claims.verdicts import profile_name
@@ -247,14 +296,14 @@ def profile(run_config, files, root=REPO_ROOT) -> dict:
 
 
 def models(files: dict) -> dict:
-    """Each model file (by its path as given): its model, training seed, steps and training device."""
+    """Each model file (by its path as given): its model, training seed, steps, training device and sha256."""
     from flowmo.checkpoints import MODEL_FORMAT, load_checkpoint
 
     out = {}
     for path in sorted(str(p) for p in files.values()):
         obj = load_checkpoint(path, MODEL_FORMAT)
         out[path] = {"model": obj["model"], "train_seed": int(obj.get("train_seed", 0)), "step": int(obj["step"]),
-                     "trained_on": obj.get("trained_on")}
+                     "trained_on": obj.get("trained_on"), "sha256": sha256_file(path)}
     return out
 
 
@@ -263,7 +312,7 @@ def build_manifest(*configfiles, run_config, repo=None, cpuinfo="/proc/cpuinfo",
     root = REPO_ROOT if repo is None else Path(repo)
     return {"format": FORMAT, "version": VERSION, "repository": repository(root),
             "profile": profile(run_config, [str(f) for f in configfiles], root), "machine": machine(cpuinfo),
-            "software": software(), "models": models(model_files)}
+            "software": software(), "code": code(root), "models": models(model_files)}
 
 
 def manifest_text(manifest: dict) -> str:
@@ -280,6 +329,25 @@ def write_manifest(*configfiles, manifest, run_config, repo=None, **model_files)
     m = build_manifest(*configfiles, run_config=run_config, repo=repo, **model_files)
     atomic_write_text(manifest, manifest_text(m))
     return summary(m)
+
+
+def header_lines(m: dict) -> list[str]:
+    """A manifest as the results pages open with it: commit, profile, machine and software, a line each."""
+    repo, profile, machine, soft = (m.get(k, {}) for k in ("repository", "profile", "machine", "software"))
+    commit = repo.get("commit") or "unknown"
+    clean = "clean tree" if repo.get("clean") else "uncommitted changes"
+    cpu = ", ".join(str(x) for x in (machine.get("cpu"), f"{machine['cpu_mhz']} MHz" if machine.get("cpu_mhz")
+                                     else None, f"{machine.get('cores')} cores",
+                                     machine.get("torch_cpu_capability")) if x)
+    gpus = machine.get("gpus") or []
+    return [f"- commit: `{commit[:12]}` ({clean})",
+            f"- profile: {profile.get('name', 'unknown')} ({' + '.join(profile.get('files', [])) or 'no files named'})"
+            f", training seeds {', '.join(map(str, profile.get('training_seeds', [0])))}",
+            f"- machine: {cpu}" + (f"; GPUs: {', '.join(str(g) for g in gpus)}" if gpus else "; no GPU"),
+            f"- software: torch {soft.get('torch', '?')}, numpy {soft.get('numpy', '?')}, "
+            f"snakemake {soft.get('snakemake', '?')}",
+            *([f"- code: {len(code_['files'])} files of {', '.join(code_['folders'])}, sha256 "
+               f"`{code_['sha256'][:12]}`"] if (code_ := m.get("code")) else [])]
 
 
 def summary(m: dict) -> str:

@@ -114,7 +114,7 @@ STAGES = {
                            ("seed", "sim", "data", "render", "windows", "models", "train", "eval", "plan")),
     "claims": Stage("flowmo.claims.report:write_claims", "judge each of the paper's claims: verdict and interval",
                     ("seed", "sim", "data", "render", "windows", "models", "train", "eval", "plan")),
-    # run by the claims rule after the claims check: the run manifest beside results/claims.csv
+    # run by the claims rule before the claims check (claims.md opens with it), beside results/claims.csv
     "manifest": Stage("flowmo.manifest:write_manifest", "the run manifest: commit, profile and config "
                       "fingerprint, machine, versions, the models' training devices"),
     "summary": Stage("flowmo.summary:write_summary", "the run's results page: its headline numbers beside the "

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from flowmo.compare import CEILING, read_planning, read_run
 from flowmo.io import atomic_write_text
+from flowmo.manifest import header_lines
 from flowmo.names import BOATS, LABELS, LOS_METHODS, PAPER_MODELS
 from flowmo.paper import values as P
 
@@ -41,22 +42,6 @@ def _distance(ours: float, paper: float, unit: str, relative: bool) -> str:
     if relative and paper:
         text += f" ({100 * d / paper:+.0f} %)"
     return text if d else "equal"
-
-
-def _header(m: dict) -> list[str]:
-    repo, profile, machine, soft = (m.get(k, {}) for k in ("repository", "profile", "machine", "software"))
-    commit = repo.get("commit") or "unknown"
-    clean = "clean tree" if repo.get("clean") else "uncommitted changes"
-    cpu = ", ".join(str(x) for x in (machine.get("cpu"), f"{machine['cpu_mhz']} MHz" if machine.get("cpu_mhz")
-                                     else None, f"{machine.get('cores')} cores",
-                                     machine.get("torch_cpu_capability")) if x)
-    gpus = machine.get("gpus") or []
-    return [f"- commit: `{commit[:12]}` ({clean})",
-            f"- profile: {profile.get('name', 'unknown')} ({' + '.join(profile.get('files', [])) or 'no files named'})"
-            f", training seeds {', '.join(map(str, profile.get('training_seeds', [0])))}",
-            f"- machine: {cpu}" + (f"; GPUs: {', '.join(str(g) for g in gpus)}" if gpus else "; no GPU"),
-            f"- software: torch {soft.get('torch', '?')}, numpy {soft.get('numpy', '?')}, "
-            f"snakemake {soft.get('snakemake', '?')}"]
 
 
 def _prediction(run) -> tuple[list[str], list[str]]:
@@ -132,7 +117,7 @@ def page(results) -> str:
     pred, pred_said = _prediction(run)
     plan, plan_said = _planning(run, ceiling)
     lines = [f"# Results of the {run.manifest.get('profile', {}).get('name', 'unknown')} run", "",
-             *_header(run.manifest), "",
+             *header_lines(run.manifest), "",
              "Made by the workflow from this run's own summaries (`flowmo.summary`); every interval is 95 %: "
              "a bootstrap over test episodes for prediction, Wilson's for success rates.", "",
              "## What this run reproduces, and how far it is from the paper", "",

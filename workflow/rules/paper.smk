@@ -86,8 +86,9 @@ rule claims:
         cfg=job("claims"),
         manifest=MANIFEST_ARGS,
     shell:
-        "flowmo claims {params.ins} --out csv={output.csv} --out md={output.md} > {log} 2>&1 && "
-        "flowmo manifest {params.manifest} --out manifest={output.manifest} >> {log} 2>&1"
+        "flowmo manifest {params.manifest} --out manifest={output.manifest} > {log} 2>&1 && "
+        "flowmo claims {params.ins} --in manifest={output.manifest} --out csv={output.csv} --out md={output.md} "
+        ">> {log} 2>&1"
 
 
 # The run's results page: its commit, profile and machine, its headline numbers beside the paper's and the distance

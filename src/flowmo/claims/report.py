@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from flowmo.claims.catalogue import claims
@@ -18,6 +21,7 @@ from flowmo.claims.verdicts import (
     verdict,
 )
 from flowmo.io import atomic_write_text, write_csv
+from flowmo.manifest import header_lines
 from flowmo.names import BOATS, LABELS, PAPER_METHODS, PAPER_MODELS
 from flowmo.ood import read_summary as read_ood_summary
 from flowmo.stats import Boot
@@ -60,11 +64,12 @@ def seeds_sentence(seeds: list[int]) -> str:
 
 
 def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, train_data, test_data,
-                 flow_strength, ceiling_episodes=None, ood_summary=None, **runs) -> str:
+                 flow_strength, ceiling_episodes=None, ood_summary=None, manifest=None, **runs) -> str:
     """Judge every claim on this run's results; write ``csv`` and ``md`` (grouped by verdict) and return the
     summary lines. ``ceiling_episodes``: the planner's ceiling's episodes (its claim is inconclusive without
     them). ``ood_summary``: the evaluation outside the training distribution (``flowmo.ood``), reported in its
-    own section, not judged. ``runs``: the per-window error files of every model and training seed, and every
+    own section, not judged. ``manifest``: the run's manifest (``flowmo.manifest``), whose commit, profile and
+    machine the page opens with. ``runs``: the per-window error files of every model and training seed, and every
     other seed's ablation errors and planning episodes (``seed_sources``)."""
     errors, replicates = seed_sources(runs)
     ev = Evidence(cfg, errors, ablation_errors, probes, plan_episodes, params, train_data, test_data, flow_strength,
@@ -82,7 +87,10 @@ def write_claims(csv, md, cfg, ablation_errors, probes, plan_episodes, params, t
     write_csv(csv, COLUMNS, rows)
     lines = summary_lines(judged, profile)
     # the summary first, in two lines (`head -2 results/claims.md`): the title, then Table 1's line
-    out = [f"# {lines[0]}", f"**{lines[1]}**", "",
+    out = [f"# {lines[0]}", f"**{lines[1]}**", ""]
+    if manifest is not None:
+        out += ["This run:", "", *header_lines(json.loads(Path(manifest).read_text())), ""]
+    out += [
            "Verdicts (`flowmo.claims`, paper/PROTOCOL.md): *reproduced*: the claim's direction is "
            "significant at 95 % and its values are within tolerance of the paper's; *fitted*: a Table 1 entry that "
            "a calibration fitted to the paper's value (PROTOCOL 15), within tolerance, never counted as reproduced; "
