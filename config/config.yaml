@@ -145,6 +145,8 @@ train:
   precision: fp32                # fp32 (the paper's), tf32 or bf16 (autocast); see paper/PROTOCOL.md section 10
   seeds: [0]                     # training seeds: each model trained, evaluated and planned once per seed (0 first:
                                  # the run the tables and figures show); config/seeds.yaml: three (PROTOCOL 22)
+  from: null                     # null: train; a reference folder (config/from-reference.yaml: reference/default):
+                                 # the training rules install its models, each checked against its manifest's sha256
 
 eval:
   windows: 2048                  # held-out windows from test episodes, the same for every model; paper: 16,384
@@ -183,7 +185,8 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
   device: auto                   # learned cells: auto (cuda if available; with rollout onnxruntime the CPU),
                                  # cpu or cuda
   rollout: onnxruntime           # learned cells' candidate rollouts: torch, or the model's own rollout traced
-                                 # onto ONNX Runtime's CPU provider (about 2x faster on 2 cores; PROTOCOL 21)
+                                 # onto ONNX Runtime's CPU provider (1.70x faster on 40 cells, 1.52x over a
+                                 # run's learned cells, on 2 cores; PROTOCOL 21)
   group_flows: true              # learned cells: one job per (method, boat, task) plans its ten families'
                                  # cells together (true; 1.6x faster, the same bytes) or one job per cell
                                  # (false; PROTOCOL 21)

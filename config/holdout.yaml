@@ -6,7 +6,7 @@
 # datasets and models are not the default run's, and it would replace them under results/. Not part of `all`.
 # Its four trainings are the default's, 4,000 steps each: about 1 h 10 min on a 2-core AMD EPYC at 2.45 GHz
 # (AVX2), then the evaluation outside the training distribution. At the 1,600 steps of before it took 13 min
-# 53 s in all on a 2-core AMD EPYC (Zen 5, 2.6 GHz, AVX-512) on 2026-12-24 (docs/results.md).
+# 53 s in all on a 2-core AMD EPYC (Zen 5, 2.6 GHz, AVX-512) on 2026-12-24 (docs/experiments.md, "Results log").
 #
 # The family held out: vortex, the one family whose flow is a single rotating core. Its nearest relatives in
 # training (turbulent_patch's small eddies, double_gyre's cells) share rotation but not its scale or its

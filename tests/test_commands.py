@@ -36,8 +36,9 @@ from flowmo.config import REPO_ROOT, load
 
 #: Where the commands are written, as globs relative to the repository root. Markdown-like files are read
 #: for code blocks and code spans; the others (``COMMENTED``) for their full-line `#` comments.
-SOURCES = ("README.md", "ARCHITECTURE.md", "docs/*.md", "paper/*.md", "figures/README.md", "benchmarks/*.py",
-           "benchmarks/*.md", "studies/*.md", "studies/*/*.md", "studies/*/*.py", "src/flowmo/tools/*.py",
+SOURCES = ("README.md", "ARCHITECTURE.md", "docs/*.md", "paper/*.md", "figures/README.md", "reference/*.md",
+           "benchmarks/*.py", "benchmarks/*.md", "studies/*.md", "studies/*/*.md", "studies/*/*.py",
+           "src/flowmo/tools/*.py",
            "workflow/Snakefile", "workflow/rules/*.smk", "config/*.yaml", "profiles/*/config.yaml",
            "workflow/profiles/*/config.yaml")
 COMMENTED = (".yaml", ".smk", "Snakefile")

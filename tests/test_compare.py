@@ -17,6 +17,7 @@ from flowmo.compare import (
     MARK,
     PLANNING,
     PREDICTION,
+    REFERENCE_EXTRA,
     REFERENCE_FILES,
     CompareError,
     Interval,
@@ -337,13 +338,16 @@ def test_the_manifests_differences_come_first_in_their_order(reference, tmp_path
 
 # ---- saving a reference -----------------------------------------------------------------------------------------
 
-def test_save_reference_copies_exactly_the_four_summaries_which_compare_equal(reference, tmp_path):
+def test_save_reference_copies_the_summaries_the_run_made_which_compare_equal(reference, tmp_path):
     dest = tmp_path / "saved" / "test"
+    (dest / "eval").mkdir(parents=True)
+    (dest / "eval" / "probes.csv").write_text("an earlier reference's\n")  # a summary this run did not make
     saved = save_reference(reference, dest)
-    assert [rel for rel, _ in saved] == list(REFERENCE_FILES)
+    extra = ["eval/prediction_summary.csv", "plan/episodes.csv"]  # the planted run's other summaries
+    assert [rel for rel, _ in saved] == [*REFERENCE_FILES, *extra] and set(extra) <= set(REFERENCE_EXTRA)
     copied = sorted(p.relative_to(dest).as_posix() for p in dest.rglob("*") if p.is_file())
-    assert copied == sorted(REFERENCE_FILES)  # not the prediction CSVs, cells or episodes beside them
-    assert (reference / "plan" / "episodes.csv").is_file() and (reference / "eval" / "prediction").is_dir()
+    assert copied == sorted([*REFERENCE_FILES, *extra])  # not the prediction CSVs or cells beside them
+    assert (reference / "eval" / "prediction").is_dir() and not (dest / "eval" / "prediction").exists()
     for rel, size in saved:
         assert (dest / rel).read_bytes() == (reference / rel).read_bytes() and size == len((dest / rel).read_bytes())
     lines = compare(read_run(dest), read_run(reference))
@@ -386,10 +390,12 @@ def test_flowmo_compare_fails_naming_each_value_outside_its_tolerance_and_marked
     assert f"{reference}: exact McNemar test against FlowMo-WM on the same episodes " \
            "(method-only / FlowMo-WM-only wins)" in full
     # one machine kind (the planted manifests agree): the run's value outside the reference's interval
-    assert full[-2:] == ["tolerance (one machine kind: each of the run's values the reference's): 1 value(s) "
-                         "outside",
+    # and the prediction summary, written from the same values, is not the reference's bytes
+    assert full[-3:] == ["tolerance (one machine kind: each of the run's values the reference's, and each of its "
+                         "files the reference's bytes): 2 value(s) or file(s) outside",
                          "  outside: prediction flowmo position@20: 0.900 [0.850, 0.950] against the reference's "
-                         "0.300 [0.280, 0.320]"]
+                         "0.300 [0.280, 0.320]",
+                         "  outside: eval/prediction_summary.csv: other bytes than the reference's"]
     assert compare_runs(str(reference), str(run), "--marked") == 1
     only = capsys.readouterr().out.splitlines()
     assert value_lines(only) == marked_lines(full)
@@ -398,13 +404,14 @@ def test_flowmo_compare_fails_naming_each_value_outside_its_tolerance_and_marked
 def test_flowmo_compare_passes_a_run_against_itself_and_fails_on_a_planted_success_change(reference, tmp_path,
                                                                                           capsys):
     assert compare_runs(str(reference), str(reference)) == 0
-    assert capsys.readouterr().out.splitlines()[-1].endswith(": 0 value(s) outside")
+    assert capsys.readouterr().out.splitlines()[-1].endswith(": 0 value(s) or file(s) outside")
     # FlowMo-WM's twin success 10 points lower in every cell: 5 of 10 episodes where the reference has 6
     run = planted_run(tmp_path / "run", successes={("flowmo", t, f): SUCCESSES["flowmo"] - 1
                                                    for t in PLANTED_TASKS for f in PLANTED_FLOWS})
     assert compare_runs(str(reference), str(run)) == 1
     out = [line for line in capsys.readouterr().out.splitlines() if line.startswith("  outside: ")]
-    assert out and all(line.startswith("  outside: planning flowmo/twin/") for line in out)
+    assert out[-1] == "  outside: plan/episodes.csv: other bytes than the reference's"  # the episodes behind them
+    assert out[:-1] and all(line.startswith("  outside: planning flowmo/twin/") for line in out[:-1])
     assert any(line.startswith("  outside: planning flowmo/twin/all/all success %: 50.0") for line in out)
 
 
@@ -426,7 +433,8 @@ def test_flowmo_compare_save_writes_a_reference_that_compares_equal(reference, t
     dest = tmp_path / "reference-saved" / "test"
     assert compare_runs("--save", str(dest), str(reference)) == 0
     out = capsys.readouterr().out.splitlines()
-    assert [line.split(":", 1)[0] for line in out] == [str(dest / rel) for rel in REFERENCE_FILES]
+    assert [line.split(":", 1)[0] for line in out] == [str(dest / rel) for rel in REFERENCE_FILES] + [
+        str(dest / rel) for rel in ("eval/prediction_summary.csv", "plan/episodes.csv")]
     assert compare_runs(str(dest), str(reference), "--marked") == 0
     lines = capsys.readouterr().out.splitlines()
     assert not marked_lines(lines) and counts(lines).startswith("marked: prediction 0 of 240;")

@@ -91,8 +91,9 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
     changed = {name for name, st in STAGES.items()
                if job_config(cfg, name, **{k: ids[k] for k in st.ids})
                != job_config(other, name, **{k: ids[k] for k in st.ids})}
-    assert changed == {"train", "evaluate", "ablation", "probes", "evaluate_ood", "plan_cell_learned",
-                       "plan_cells_learned", "paper_numbers", "claims"}
+    # the training rule's two verbs: training, and installing a reference's models (train.from)
+    assert changed == {"train", "install_model", "evaluate", "ablation", "probes", "evaluate_ood",
+                       "plan_cell_learned", "plan_cells_learned", "paper_numbers", "claims"}
     for bad in ("large", 0, -1):
         wrong = copy.deepcopy(cfg)
         wrong["render"]["hull_scale"] = bad
@@ -191,3 +192,28 @@ def test_every_registered_model_needs_its_architecture_section_and_no_other_mode
     extra["models"]["dreamer"] = {"embed": 64}
     with pytest.raises(ConfigError, match="models.dreamer: not a registered world model"):
         validate(extra)
+
+
+def test_train_from_is_in_no_jobs_config_and_no_models_fingerprint(cfg):
+    """A model installed from a reference is the bytes of the one trained: which of the two a run does changes no
+    job's config (so no later stage reruns) and no training's fingerprint."""
+    from flowmo.checkpoints import fingerprint
+    from flowmo.stages import STAGES, job_config
+
+    other = copy.deepcopy(cfg)
+    other["train"]["from"] = "reference/default"
+    validate(other)
+    ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
+           "train_seed": 0, "ood": "stronger"}
+    for name, st in STAGES.items():
+        assert job_config(cfg, name, **{k: ids[k] for k in st.ids}) == \
+            job_config(other, name, **{k: ids[k] for k in st.ids}), name
+    # and the configs the jobs' are taken from keep every key
+    assert other["train"]["from"] == "reference/default" and other["train"]["seeds"] == cfg["train"]["seeds"]
+    data = {"columns": {"x": {"sha256": "0" * 64}}}
+    assert fingerprint("flowmo", cfg, data) == fingerprint("flowmo", other, data)
+    for bad in ("", 3):
+        wrong = copy.deepcopy(cfg)
+        wrong["train"]["from"] = bad
+        with pytest.raises(ConfigError, match="from"):
+            validate(wrong)

@@ -5,7 +5,7 @@ import pytest
 
 from flowmo.cli import main as flowmo
 from flowmo.config import REPO_ROOT
-from flowmo.tools.docs import BEGIN, END, PAGES, DocsError, profiles_table, rebuild
+from flowmo.tools.docs import BEGIN, END, PAGES, DocsError, profiles_table, rebuild, reference_headline
 
 
 def test_every_generated_block_equals_its_source():
@@ -35,3 +35,15 @@ def test_a_block_without_a_generator_or_an_end_is_refused_naming_it():
         rebuild(BEGIN.format(name="nope") + "\n" + END, REPO_ROOT, "page.md")
     with pytest.raises(DocsError, match="page.md: generated block 'profiles' has no end marker"):
         rebuild(BEGIN.format(name="profiles") + "\n", REPO_ROOT, "page.md")
+
+
+def test_a_planted_number_in_a_block_from_the_reference_is_caught_and_rebuilt(tmp_path):
+    """The README's run numbers are the reference's: a success rate typed over one of them fails the check."""
+    text = (REPO_ROOT / "README.md").read_text()
+    line = next(x for x in reference_headline(REPO_ROOT).splitlines() if "FlowMo-WM plans" in x)
+    assert line in text
+    ours = line.split(" plans ")[1].split(" %")[0]
+    planted = text.replace(line, line.replace(f" plans {ours} %", f" plans {float(ours) + 10:.1f} %"))
+    assert planted != text
+    fixed, changed = rebuild(planted, REPO_ROOT, "README.md")
+    assert changed == ["reference_headline"] and fixed == text

@@ -26,6 +26,11 @@ def test_the_page_opens_with_the_run_and_says_each_learned_success_beside_the_pa
     ours, paper = 100 * k / n, P.TABLE1["flowmo", "twin"][0]
     sentence = next(line for line in lines if line.startswith("- FlowMo-WM plans ") and " of twin " in line)
     assert sentence.startswith(f"- FlowMo-WM plans {ours:.1f} % [")
-    assert sentence.endswith(f"the paper: {paper:.1f} %; {abs(ours - paper):.1f} points "
-                             f"{'below' if ours < paper else 'above'}.")
+    claims = {r["id"]: r for r in csv.DictReader(open(REFERENCE / "claims.csv"))}
+    verdict = claims["table1_flowmo_twin_success_pct"]["verdict"]
+    assert f"the paper: {paper:.1f} %; {abs(ours - paper):.1f} points {'below' if ours < paper else 'above'}; " \
+           f"Table 1's entry: {verdict}" in sentence and sentence.endswith(".")
+    # the ceiling's sentence, on the same episodes
+    assert any(line.startswith("- The shared planner over the true simulator (the ceiling) plans ")
+               and line.endswith(" of the same twin episodes.") for line in lines)
     assert f"| FlowMo-WM | {ours:.1f} [" in text and "## The claims check" in text

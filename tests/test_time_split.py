@@ -7,6 +7,7 @@ import pytest
 from conftest import workflow_rules
 
 from flowmo.config import REPO_ROOT
+from flowmo.stages import TRAINING_ORDER
 from flowmo.tools import time_split
 from flowmo.tools.time_split import Job
 
@@ -74,7 +75,10 @@ def test_every_rule_of_the_test_profile_is_counted_once_under_its_own_files_stag
     rules = {j.rule: j for j in jobs}
     assert rules["plan_cell_ceiling"].stage == rules["plan_cell_learned"].stage == "plan"
     assert {j.threads for j in jobs if j.rule in ("evaluate", "evaluate_ood", "ablation", "probes")} == {2}
-    assert {j.priority for j in jobs if j.rule == "train"} == {10}
+    # the trainings first, the longest first (flowmo.stages.TRAINING_ORDER); every other job after them
+    train = {Path(j.benchmark).stem: j.priority for j in jobs if j.rule == "train"}
+    assert sorted(train, key=lambda m: -train[m]) == list(TRAINING_ORDER)
+    assert min(train.values()) > max(j.priority for j in jobs if j.rule not in ("train", "generate_dataset"))
     # a job waits for the jobs whose outputs it reads: a learned cell for its model's training
     cell = next(j for j in jobs if j.rule == "plan_cell_learned")
     assert [jobs[k].rule for k in cell.needs] == ["train"]
@@ -109,3 +113,12 @@ def test_a_malformed_benchmark_file_is_refused_naming_it(tmp_path):
 def test_a_run_without_a_manifest_needs_its_profile_named(tmp_path):
     with pytest.raises(time_split.TimeSplitError, match="give the profile with --configfile"):
         time_split.run_profile(tmp_path)
+
+
+def test_the_trainings_order_is_the_references_measured_training_times_longest_first():
+    """TRAINING_ORDER, the trainings' priorities, is the reference run's: its longest training first."""
+    from flowmo.estimate import read_jobs
+
+    jobs = read_jobs(REPO_ROOT / "reference" / "default" / "jobs.csv")
+    times = {Path(b).stem: s for b, s in jobs.items() if b.startswith("results/benchmarks/train/")}
+    assert sorted(times, key=lambda m: -times[m]) == list(TRAINING_ORDER)

@@ -16,8 +16,8 @@ For example::
 A function that returns text (a summary line) has it printed.
 
 Beside the stages, the tools for a person (``flowmo.tools.TOOLS``: ``flowmo compare``, ``flowmo time-split``,
-``flowmo calibrate-los``, ``flowmo device-check``, ``flowmo docs``), each with its own options
-(``flowmo VERB --help``).
+``flowmo calibrate-los``, ``flowmo device-check``, ``flowmo estimate``, ``flowmo reference``, ``flowmo docs``),
+each with its own options (``flowmo VERB --help``).
 """
 
 from __future__ import annotations

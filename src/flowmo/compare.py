@@ -1,7 +1,9 @@
 """One run's summaries beside another's (a reviewer's run beside a reference run), each value with both intervals.
 
-A run is compared through four small files of its ``results/`` folder (``REFERENCE_FILES``), so a reference
-needs no more than those (``save_reference`` copies them into ``reference/<name>/``, mirroring ``results/``):
+A run's values are compared through four small files of its ``results/`` folder (``REFERENCE_FILES``); a
+reference also keeps the run's other summaries and its models (``REFERENCE_EXTRA``, ``MODELS_DIR``;
+``save_reference`` copies them into ``reference/<name>/``, mirroring ``results/``), held to their bytes on one
+machine kind:
 
 * ``eval/prediction.csv`` (``flowmo.evaluate.gather_prediction``): each model's position and heading error at
   every horizon, with its bootstrap interval over test episodes;
@@ -21,13 +23,28 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from flowmo.errors import FlowmoError
+from flowmo import results as run_files
 
 PREDICTION, PLANNING, CLAIMS, MANIFEST = "eval/prediction.csv", "plan/summary.csv", "claims.csv", "manifest.json"
 #: The planner's ceiling's summary (``flowmo.plan.cell.summarize``): the planning summary's columns.
 CEILING = "plan/ceiling_summary.csv"
-#: The files a reference holds, as paths below a run's ``results/``.
+#: The files every reference holds, as paths below a run's ``results/``: the four the comparison's values come from.
 REFERENCE_FILES = (PREDICTION, PLANNING, CLAIMS, MANIFEST)
+#: The run's other summaries, which a reference keeps where the run's profile made them (each stage's file: the
+#: prediction summary, the ablation, the probes, the evaluation outside the training distribution, every planning
+#: episode, the planner's ceiling, the LOS calibration, failure against flow strength, the parameter table, and
+#: the two pages). On one machine kind the comparison holds each to the reference's bytes.
+REFERENCE_EXTRA = ("eval/prediction_summary.csv", "eval/ablation.csv", "eval/probes.csv", "eval/ood_summary.csv",
+                   "eval/ood_bins.csv", "plan/episodes.csv", CEILING, "plan/ceiling_episodes.csv",
+                   "plan/los_calibration.csv", "plan/flow_strength.csv", "plan/failure_by_strength.csv",
+                   "tables/params.csv", "claims.md", "summary.md")
+#: Where a reference keeps the run's model files (``results/models/<model>.pt``, training seed 0's) and their
+#: training metrics (``<model>.metrics.csv``: the losses, and the step times, which differ between any two runs).
+MODELS_DIR = "models"
+METRICS_SUFFIX = ".metrics.csv"
+#: The files that describe the run (its commit, machine and code), which differ between any two runs' folders and
+#: so are not held to the reference's bytes.
+DESCRIBED = (MANIFEST, "claims.md", "summary.md")
 #: The columns each CSV must have (its writer's; ``tests/test_compare.py`` holds them to the writers').
 COLUMNS = {
     PREDICTION: ("model", "h", "metric", "mean", "lo", "hi"),
@@ -39,8 +56,8 @@ MANIFEST_ORDER = ("repository", "profile", "machine", "software", "models")
 MARK = "*"
 
 
-class CompareError(FlowmoError, ValueError):
-    """A summary file that is missing or malformed (named in the message)."""
+#: A summary file that is missing or malformed (named in the message): ``flowmo.results``' error.
+CompareError = run_files.ResultsError
 
 
 @dataclass(frozen=True)
@@ -77,31 +94,11 @@ def marked(a: Interval | None, b: Interval | None) -> bool:
 # ---- reading a run's summaries ----------------------------------------------------------------------------------
 
 def _rows(root: Path, rel: str) -> list[dict]:
-    from flowmo.io import read_csv_rows
-
-    path = Path(root) / rel
-    if not path.is_file():
-        raise CompareError(f"{path}: missing (a run's {rel}, or a reference made by `flowmo compare --save`)")
-    try:
-        header, rows = read_csv_rows(path, CompareError)
-    except UnicodeDecodeError as e:
-        raise CompareError(f"{path}: not a text CSV ({e})") from None
-    lacking = [c for c in COLUMNS[PLANNING if rel == CEILING else rel] if c not in header]
-    if lacking:
-        raise CompareError(f"{path}: lacks the column(s) {', '.join(lacking)} (header: {','.join(header)})")
-    if not rows:
-        raise CompareError(f"{path}: has no rows")
-    return rows
+    """The rows of the summary at ``rel`` (``flowmo.results.rows``: the one reader of a run's files)."""
+    return run_files.rows(root, run_files.table_of(rel))[1]
 
 
-def _number(path, i: int, row: dict, column: str, blank_ok=False) -> float:
-    text = row[column].strip()
-    if text == "" and blank_ok:
-        return math.nan
-    try:
-        return float(text)
-    except ValueError:
-        raise CompareError(f"{path}: row {i}, column {column}: {row[column]!r} is not a number") from None
+_number = run_files.number
 
 
 def read_prediction(root) -> dict:
@@ -143,20 +140,7 @@ def read_claims(root) -> dict:
     return out
 
 
-def read_manifest(root) -> dict:
-    path = Path(root) / MANIFEST
-    if not path.is_file():
-        raise CompareError(f"{path}: missing (the claims rule writes it; a reference made by `flowmo compare "
-                           f"--save` holds it)")
-    try:
-        m = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as e:
-        raise CompareError(f"{path}: not JSON ({e})") from None
-    from flowmo.manifest import FORMAT
-
-    if not isinstance(m, dict) or m.get("format") != FORMAT:
-        raise CompareError(f"{path}: not a run manifest (no \"format\": \"{FORMAT}\")")
-    return m
+read_manifest = run_files.read_manifest
 
 
 @dataclass
@@ -347,9 +331,15 @@ def outside_tolerance(ref: Run, run: Run) -> tuple[bool, list[str]]:
 def tolerance_lines(ref: Run, run: Run) -> tuple[list[str], int]:
     """The tolerance's verdict as lines, and how many values fall outside it."""
     strict, bad = outside_tolerance(ref, run)
-    rule = ("one machine kind: each of the run's values the reference's" if strict else
+    rule = ("one machine kind: each of the run's values the reference's, and each of its files the reference's "
+            "bytes" if strict else
             "different machine kinds: each value's 95 % interval overlapping the reference's")
-    lines = [f"tolerance ({rule}): {len(bad)} value(s) outside"] + [f"  outside: {b}" for b in bad]
+    files = file_differences(ref, run)
+    if strict:
+        bad = bad + files
+    lines = [f"tolerance ({rule}): {len(bad)} value(s) or file(s) outside"] + [f"  outside: {b}" for b in bad]
+    if files and not strict:
+        lines.append(f"files of other bytes than the reference's (expected across kinds, not judged): {len(files)}")
     return lines, len(bad)
 
 
@@ -380,18 +370,70 @@ def mcnemar_lines(root) -> list[str]:
     return out
 
 
+def reference_paths(results) -> list[str]:
+    """The files of ``results`` a reference keeps (paths below it): ``REFERENCE_FILES``, the ``REFERENCE_EXTRA``
+    that the run made, and its model files (``models/<model>.pt``, those its manifest names)."""
+    results = Path(results)
+    models = sorted(Path(p).name for p in read_manifest(results).get("models", {})
+                    if Path(p).parent.as_posix().endswith(f"results/{MODELS_DIR}"))
+    return [*REFERENCE_FILES, *(rel for rel in REFERENCE_EXTRA if (results / rel).is_file()),
+            *(f"{MODELS_DIR}/{name}" for m in models
+              for name in (m, m.removesuffix(".pt") + METRICS_SUFFIX))]
+
+
 def save_reference(results, dest) -> list[tuple[str, int]]:
-    """Copy a run's summaries (``REFERENCE_FILES``, each checked first) from ``results`` into ``dest``, mirroring
-    their paths; returns (path, bytes) of each."""
+    """Copy a run's summaries and models (``reference_paths``; the four ``REFERENCE_FILES`` checked first) from
+    ``results`` into ``dest``, mirroring their paths, and remove any file of an earlier reference there that this
+    run did not make; returns (path, bytes) of each file copied."""
     from flowmo.io import atomic_write_bytes
 
     results, dest = Path(results), Path(dest)
     read_run(results)  # every file present and readable before any is copied
     if dest.resolve() == results.resolve():
         raise CompareError(f"{dest}: is the run's own folder")
+    paths = reference_paths(results)
+    for rel in paths:
+        if not (results / rel).is_file():
+            raise CompareError(f"{results / rel}: missing (the manifest names it)")
     saved = []
-    for rel in REFERENCE_FILES:
+    for rel in paths:
         data = (results / rel).read_bytes()
         atomic_write_bytes(dest / rel, data)
         saved.append((rel, len(data)))
+    kept = {*REFERENCE_FILES, *REFERENCE_EXTRA}
+    for old in [*(dest / rel for rel in kept), *(dest / MODELS_DIR).glob("*")]:
+        if old.is_file() and old.relative_to(dest).as_posix() not in paths:
+            old.unlink()
     return saved
+
+
+def file_differences(ref: Run, run: Run) -> list[str]:
+    """The reference's other files (``reference_paths`` less the ``REFERENCE_FILES``, whose values are judged one
+    by one, the ``DESCRIBED`` and the training metrics, which hold times; and those an older reference did not
+    keep) whose bytes the run's differ from, or that the run lacks, one line each."""
+    out = []
+    for rel in reference_paths(ref.root):
+        if rel in (*REFERENCE_FILES, *DESCRIBED) or rel.endswith(METRICS_SUFFIX) or not (ref.root / rel).is_file():
+            continue
+        mine = run.root / rel
+        if not mine.is_file():
+            out.append(f"{rel}: only in the reference")
+        elif mine.read_bytes() != (ref.root / rel).read_bytes():
+            out.append(f"{rel}: other bytes than the reference's")
+    return out
+
+
+def code_lines(ref: Run, root=None) -> list[str]:
+    """How many of the code files the reference's manifest hashed (``flowmo.manifest.code``) differ from this
+    checkout's, and which (at most 10 named)."""
+    from flowmo.manifest import REPO_ROOT, code_differences
+
+    recorded = ref.manifest.get("code")
+    if not recorded:
+        return ["code: the reference's manifest records no code hashes (made before they were recorded)"]
+    d = code_differences(recorded, REPO_ROOT if root is None else root)
+    names = [*d["changed"], *d["missing"], *d["added"]]
+    head = (f"code: {len(names)} of the reference's {len(recorded['files'])} files of "
+            f"{', '.join(recorded['folders'])} differ from this checkout's ({len(d['changed'])} changed, "
+            f"{len(d['missing'])} missing here, {len(d['added'])} added here)")
+    return [head, *(f"  {n}" for n in names[:10]), *([f"  ... and {len(names) - 10} more"] if len(names) > 10 else [])]

@@ -14,6 +14,7 @@ renderer nor the planner. Cheap to import: no torch, no numpy.
 from __future__ import annotations
 
 import ast
+import copy
 import functools
 import re
 from dataclasses import dataclass
@@ -34,6 +35,22 @@ OOD_NAME = re.compile(r"[a-z][a-z0-9_]*")
 #: Config paths that say which jobs a run has, not what any job computes: no job's config holds them, so adding a
 #: training seed reruns nothing of the others.
 RUN_KEYS = ("train.seeds",)
+#: Config paths that say where a job's inputs come from, not what it computes from them: no job's config holds
+#: them (a model installed from a reference is the same bytes as the one trained), and the training rule takes
+#: ``train.from`` as a parameter of its own where it is set.
+SOURCE_KEYS = ("train.from",)
+
+#: The trainings in the order they take the cores, the longest first: the run's critical path is its longest
+#: training, and two of the four run at a time, so that one must start at once (at 4c182ad, with one priority for
+#: all four, Snakemake started PlaNet/RSSM's 64-minute training third, 21 minutes after the data, on a 2-core
+#: 2.45 GHz EPYC). The order of ``reference/default/jobs.csv``'s training times (tests/test_time_split.py).
+TRAINING_ORDER = ("rssm", "flowmo", "tdmpc2", "lewm")
+
+
+def training_priority(model: str) -> int:
+    """The training rule's priority for ``model``: above every other rule's (0), the longest training highest."""
+    return 10 + len(TRAINING_ORDER) - TRAINING_ORDER.index(model)
+
 
 ARCHITECTURE = FIGURES["architecture"].sections
 TRAINING = ("seed", "render", "windows", *ARCHITECTURE, "train")
@@ -67,6 +84,9 @@ STAGES = {
                                   ("seed", "sim", "data", "ood.splits.{ood}"), ids=("ood",), torch=True),
     "train": Stage("flowmo.train:train", "train one world model on the training split (one training seed)",
                    TRAINING, ("model", "train_seed"), torch=True, device=True),
+    "install_model": Stage("flowmo.train:install_model", "install one model from a reference (train.from) in "
+                           "place of training it, checked against its recorded sha256 and this profile",
+                           TRAINING, ("model", "train_seed"), torch=True),
     "count_params": Stage("flowmo.models:write_param_table", "every model's parameter count against the "
                           "paper's", ("models",), torch=True),
     "evaluate": Stage("flowmo.evaluate:evaluate_model", "open-loop prediction metrics of one model",
@@ -172,11 +192,12 @@ def job_config(cfg: dict, stage: str, **given) -> dict:
             for k in keys[:-1]:
                 node = node[k]
                 dst = dst.setdefault(k, {})
-            dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else node[keys[-1]]
+            dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else \
+                copy.deepcopy(node[keys[-1]])  # a copy: the keys dropped below stay in the caller's config
         except KeyError:
             raise StageError(f"{stage}: the config has no {'.'.join(keys)} (for its job "
                              f"{', '.join(f'{k} {v}' for k, v in ids.items())})") from None
-    for path in RUN_KEYS:
+    for path in (*RUN_KEYS, *SOURCE_KEYS):
         *parents, last = path.split(".")
         node = out
         for k in parents:

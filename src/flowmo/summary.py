@@ -85,17 +85,26 @@ def _planning(run, ceiling: dict) -> tuple[list[str], list[str]]:
             if c and method in PAPER_MODELS:
                 paper = P.TABLE1[(method, b)][0]
                 ours = c["success"]
+                entry = run.claims.get(f"table1_{method}_{b}_success_pct")
                 said.append(f"{LABELS[method]} plans {ours.value:.1f} % [{ours.lo:.1f}, {ours.hi:.1f}] of {b} "
                             f"episodes; the paper: "
-                            f"{paper:.1f} %; {_distance(c['success'].value, paper, ' points', False)}.")
+                            f"{paper:.1f} %; {_distance(c['success'].value, paper, ' points', False)}"
+                            + (f"; Table 1's entry: {entry['verdict']}"
+                               + (" at this profile" if entry["verdict"] == "not comparable" else "")
+                               if entry else "") + ".")
     cells = [ceiling.get(("ceiling", b, "all", "all")) for b in BOATS]
+    for b, c in zip(BOATS, cells):
+        if c:
+            said.append(f"The shared planner over the true simulator (the ceiling) plans {c['success'].value:.1f} % "
+                        f"[{c['success'].lo:.1f}, {c['success'].hi:.1f}] of the same {b} episodes.")
     if any(cells):
         lines.append("| the shared planner over the true simulator (the ceiling) | "
                      + " | ".join(_success(c) for c in cells) + " | " + " | ".join("-" for _ in BOATS) + " |")
     return lines, said
 
 
-def _claims(run) -> list[str]:
+def claims_section(run) -> list[str]:
+    """The claims check's two lines and the claims by verdict (Table 1's entries aside), as list items."""
     from flowmo.compare import claims_lines
 
     out = [f"- {line}" for line in claims_lines(run)]
@@ -103,17 +112,30 @@ def _claims(run) -> list[str]:
     for cid, c in run.claims.items():
         if c["group"] != "Table 1":
             by.setdefault(c["verdict"], []).append(cid)
-    for verdict in ("reproduced", "direction", "direction, magnitude not reproduced", "contradicted"):
+    for verdict in ("reproduced", "direction", "direction, magnitude not reproduced", "inconclusive", "contradicted",
+                    "not comparable"):
         if by.get(verdict):
             out.append(f"- {verdict}: {', '.join(f'`{c}`' for c in by[verdict])}")
     return out
+
+
+def _ceiling(root: Path) -> dict:
+    return read_planning(root, CEILING) if (root / CEILING).is_file() else {}
+
+
+def headline(results) -> list[str]:
+    """The page's sentences of what the run reproduces and how far it is from the paper: each learned method's
+    success per boat, the ceiling's, then the prediction errors the paper gives."""
+    root = Path(results)
+    run = read_run(root)
+    return [*_planning(run, _ceiling(root))[1], *_prediction(run)[1]]
 
 
 def page(results) -> str:
     """The results page of the run (or reference) whose summaries lie in ``results``."""
     root = Path(results)
     run = read_run(root)
-    ceiling = read_planning(root, CEILING) if (root / CEILING).is_file() else {}
+    ceiling = _ceiling(root)
     pred, pred_said = _prediction(run)
     plan, plan_said = _planning(run, ceiling)
     lines = [f"# Results of the {run.manifest.get('profile', {}).get('name', 'unknown')} run", "",
@@ -122,7 +144,7 @@ def page(results) -> str:
              "a bootstrap over test episodes for prediction, Wilson's for success rates.", "",
              "## What this run reproduces, and how far it is from the paper", "",
              *(f"- {s}" for s in [*plan_said, *pred_said]), "",
-             "## The claims check (`claims.md`)", "", *_claims(run), "",
+             "## The claims check (`claims.md`)", "", *claims_section(run), "",
              "## Prediction error, mean [95 % interval], beside the paper's", "", *pred, "",
              "## Planning success per boat, beside the paper's (Table 1)", "", *plan, ""]
     if not ceiling:

@@ -326,3 +326,66 @@ def train(model: str, cfg: dict, data, model_file, metrics, checkpoints, log=pri
     final = rows[-1] if rows else None
     log(f"{name}: done, final loss {final[1]:.5f}" if final else f"{name}: done")
     return {"rows": rows, "fingerprint": fp}
+
+
+def reference_folder(cfg: dict) -> Path | None:
+    """``train.from``'s folder (relative to the checkout where not absolute), or None where the run trains."""
+    from flowmo.config import REPO_ROOT
+
+    source = cfg["train"].get("from")
+    if not source:
+        return None
+    path = Path(source)
+    return path if path.is_absolute() else REPO_ROOT / path
+
+
+def install_model(model: str, cfg: dict, model_file, metrics, train_seed: int = 0, log=print) -> dict:
+    """Install ``model``'s trained file and its metrics from the reference ``train.from`` in place of training:
+    ``<reference>/models/<model>.pt`` and ``.metrics.csv``, the model file checked against the sha256 the
+    reference's manifest records for it, and against this profile (``load_model``: image size, hull scale,
+    windows and architecture, each naming both values; and the training steps). Refuses training seeds other
+    than 0 (a reference keeps seed 0's models only). Writes both files atomically with the reference's bytes."""
+    import hashlib
+    import json
+
+    from flowmo.checkpoints import load_model
+    from flowmo.io import atomic_write_bytes
+
+    ref = reference_folder(cfg)
+    if ref is None:
+        raise TrainingError("install_model: train.from is null (this run trains its models)")
+    if int(train_seed) != 0:
+        raise TrainingError(f"train.from: {ref} keeps training seed 0's models only; training seed {train_seed} "
+                            f"must be trained (drop it from train.seeds, or train.from)")
+    manifest_path = ref / "manifest.json"
+    try:
+        recorded = json.loads(manifest_path.read_text())["models"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise TrainingError(f"train.from: {manifest_path}: no run manifest with its models ({type(e).__name__}: "
+                            f"{e})") from None
+    entry = next((v for k, v in sorted(recorded.items())
+                  if Path(k).name == f"{model}.pt" and Path(k).parent.name == "models"
+                  and int(v.get("train_seed", 0)) == 0), None)
+    src, src_metrics = ref / "models" / f"{model}.pt", ref / "models" / f"{model}.metrics.csv"
+    if entry is None or not entry.get("sha256"):
+        raise TrainingError(f"train.from: {manifest_path} records no sha256 of {model}'s model file")
+    for path in (src, src_metrics):
+        if not path.is_file():
+            raise TrainingError(f"train.from: {path}: missing")
+    data = src.read_bytes()
+    got = hashlib.sha256(data).hexdigest()
+    if got != entry["sha256"]:
+        raise TrainingError(f"train.from: {src}: sha256 {got}, but {manifest_path} records {entry['sha256']}: "
+                            f"the file was changed or damaged")
+    try:
+        _, obj = load_model(src, model, cfg)
+    except CheckpointError as e:
+        raise TrainingError(f"train.from: {e} (this profile's models are not the reference's)") from None
+    if int(obj["step"]) != int(cfg["train"]["steps"]):
+        raise TrainingError(f"train.from: {src}: trained for {obj['step']} steps, but the config says "
+                            f"train.steps {cfg['train']['steps']}")
+    atomic_write_bytes(model_file, data)
+    atomic_write_bytes(metrics, src_metrics.read_bytes())
+    log(f"{model}: installed {src} (sha256 {got[:12]}, as {manifest_path} records; {obj['step']} steps, trained "
+        f"on {obj.get('trained_on')}) in place of training")
+    return {"model": model, "sha256": got, "step": int(obj["step"])}

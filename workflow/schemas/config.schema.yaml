@@ -325,6 +325,14 @@ properties:
         items: {type: integer, minimum: 0}
         minItems: 1
         uniqueItems: true
+      from:
+        description: >
+          null to train; else a reference folder (a path, relative to the checkout or absolute) whose trained
+          models the training rules install in place of training: each model file checked against the sha256
+          its manifest records, and against this profile's image size, windows, architecture and training
+          steps. Training seed 0's models only (a reference keeps no others)
+        type: [string, "null"]
+        minLength: 1
   eval:
     type: object
     additionalProperties: false

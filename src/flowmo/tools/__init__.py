@@ -16,6 +16,10 @@ TOOLS = {
                                                     "paper's LOS block (Table 1)"),
     "device-check": ("flowmo.tools.device_check", "what the paper profile will cost on this GPU, in at most 8 "
                                                   "minutes: one JSON summary"),
+    "estimate": ("flowmo.tools.estimate", "the default run's wall time on this machine, projected from the "
+                                          "reference's job times and a minute of timed units"),
+    "reference": ("flowmo.tools.reference", "rebuild a reference from a run: its summaries, models, job times and "
+                                            "this machine's unit times"),
     "docs": ("flowmo.tools.docs", "rebuild the docs' generated blocks (the profiles table) from their sources; "
                                   "--check fails where one differs"),
 }

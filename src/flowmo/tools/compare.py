@@ -1,7 +1,8 @@
 """A run beside a reference run: prediction, planning and claims, each value with both intervals, marked where
 they do not overlap.
 
-One run against another (a results tree, or the summaries ``--save`` kept of one), and those summaries kept:
+One run against another (a results tree, or the summaries ``--save`` or ``flowmo reference`` kept of one), and
+those summaries kept:
 
     .venv/bin/flowmo compare reference/default results
     .venv/bin/flowmo compare --save runs/before results
@@ -12,8 +13,11 @@ The comparison reads four summary files of each folder (``flowmo.compare.REFEREN
 shown, and every horizon is counted), ``plan/summary.csv`` (each method's success per boat, task and flow family
 with its 95 % Wilson interval; Table 1's distance, energy and steps beside) and ``claims.csv`` (each claim's
 effect with its 95 % interval and its verdict, and both runs' two claims lines). A value whose two intervals do
-not overlap is marked ``*``; ``--marked`` prints only those. A reference is those four files, copied by
-``--save`` into the folder it names, under their ``results/`` paths (some 100 kB at the default profile). Two
+not overlap is marked ``*``; ``--marked`` prints only those. A reference is those four files, the run's other
+summaries and its models (``flowmo.compare.REFERENCE_EXTRA``), copied by ``--save`` into the folder it names,
+under their ``results/`` paths (``flowmo reference`` also keeps the run's job times and this machine's unit
+times, for ``flowmo estimate``). It says how many of the code files the reference's manifest hashed (src,
+workflow, config) differ from this checkout's. Two
 whole ``results/`` folders compare the same way (a change whose effect is the question, before and after); a
 folder that holds ``plan/episodes.csv`` adds the exact McNemar test of each learned method against FlowMo-WM on
 the same episodes.
@@ -21,8 +25,10 @@ the same episodes.
 It ends with the tolerance's verdict, each value outside it named. The tolerance: on one machine kind (the
 manifests' CPU model, clock, vector flags and torch's kernel level agree), each of the run's values must be the
 reference's, as the CSV writes it (one kind trains the same models and everything after training is deterministic
-given them, so a value that moved at all, even inside its interval, is a different run); across kinds, where the
-float32 kernels differ and the models with them, each value's 95 % interval must overlap the reference's. The
+given them, so a value that moved at all, even inside its interval, is a different run), and so must each of the
+reference's other files and models, byte for byte (the manifest and the two pages aside, which name the commit);
+across kinds, where the float32 kernels differ and the models with them, each value's 95 % interval must overlap
+the reference's. The
 values: every model's error at every horizon, every method's success per boat, task and flow family, every
 claim's effect.
 
@@ -46,7 +52,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def main(args) -> int:
-    from flowmo.compare import compare, mcnemar_lines, read_run, save_reference, tolerance_lines
+    from flowmo.compare import code_lines, compare, mcnemar_lines, read_run, save_reference, tolerance_lines
 
     if args.save:
         for rel, size in save_reference(args.run, args.reference):
@@ -58,6 +64,7 @@ def main(args) -> int:
         lines = mcnemar_lines(root)
         if lines:
             print("\n" + "\n".join(lines))
+    print("\n" + "\n".join(code_lines(ref)))
     lines, outside = tolerance_lines(ref, run)
     print("\n" + "\n".join(lines))
     return 1 if outside else 0

@@ -170,27 +170,31 @@ def decisions_per_method(cfg) -> int:
 
 
 def unit_planning_decision(cfg: dict, name: str, device="cpu", boat="twin", task="square",
-                           flow="vortex") -> dict:
-    """One decision of the sampling planner for every episode of a cell at once (``plan.episodes``), at
-    the profile's budget: the new frame rendered and encoded, then ``iterations`` rounds of ``candidates``
-    rollouts over ``horizon`` steps, as ``flowmo.plan.runner.run_planned`` does."""
+                           flow="vortex", flows=None, repeats: int = 1, rollout: str = "torch") -> dict:
+    """One decision of the sampling planner for every episode of a cell at once (``plan.episodes``; of each of
+    ``flows``' cells, planned as one batch, where given), at the profile's budget: the new frame rendered and
+    encoded, then ``iterations`` rounds of ``candidates`` rollouts over ``horizon`` steps, as
+    ``flowmo.plan.runner.run_planned`` does, its rollouts by ``rollout`` (``plan.rollout``). With ``repeats``
+    above 1, the median of that many decisions after one untimed."""
+    import statistics
+
     from flowmo.plan.cell import cell_episodes, planner_settings
     from flowmo.plan.planner import CEMPlanner
     from flowmo.plan.predictor import ModelPredictor
     from flowmo.plan.tasks import Tracker
     from flowmo.sim import STATE_DIM
 
-    instances, _, _ = cell_episodes(cfg, boat, task, flow)
+    instances = [i for f in (flows or [flow]) for i in cell_episodes(cfg, boat, task, f)[0]]
     n = len(instances)
     net = _model(cfg, name, device).eval()
-    predictor = ModelPredictor(net, [boat] * n, int(cfg["render"]["size"]), device=device)
+    predictor = ModelPredictor(net, [boat] * n, int(cfg["render"]["size"]), device=device, rollout=rollout)
     settings, _ = planner_settings(cfg["plan"]["planner"])
     planner = CEMPlanner(settings, np.full(n, boat == "twin"), rng_for(cfg["seed"], "bench", name))
     tracker = Tracker(instances)
     state = np.zeros((n, STATE_DIM))
     state[:, :3] = np.stack([t.start for t in instances])
     predictor.observe(state, None)
-    if torch.device(device).type == "cuda":  # warm-up (allocator, kernels)
+    if torch.device(device).type == "cuda" or repeats > 1:  # warm-up (allocator, kernels, the ONNX trace)
         planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals)
 
     def decide():
@@ -198,13 +202,21 @@ def unit_planning_decision(cfg: dict, name: str, device="cpu", boat="twin", task
         planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals)
         _sync(device)
 
-    _, wall = _timed(decide)
+    wall = statistics.median(_timed(decide)[1] for _ in range(max(1, repeats)))
     p = cfg["plan"]["planner"]
     return {"wall_s": wall, "unit": f"one decision of {name} for {n} episodes at {p['candidates']} x "
-                                    f"{p['horizon']} x {p['iterations']}",
+                                    f"{p['horizon']} x {p['iterations']}, rollouts by {rollout}",
             "decisions_per_s": 1.0 / wall, "units": decisions_per_method(cfg),
             "note": "decisions of one learned method over its 80 cells at most (each task's step limit; "
                     "episodes end earlier at success)"}
+
+
+def unit_learned_job_decision(cfg: dict, name: str, repeats: int = 3) -> dict:
+    """A decision of one learned planning job of the profile on the CPU: the episodes it plans at once (a boat
+    and task's every flow family where ``plan.group_flows``, else one cell's), its rollouts by ``plan.rollout``;
+    the median of ``repeats``."""
+    flows = list(cfg["plan"]["flows"]) if cfg["plan"]["group_flows"] else None
+    return unit_planning_decision(cfg, name, "cpu", flows=flows, repeats=repeats, rollout=cfg["plan"]["rollout"])
 
 
 def unit_los_cell(cfg: dict, boat="twin", task="square", flow="vortex") -> dict:
@@ -225,4 +237,4 @@ def peak_gb(device="cpu") -> dict:
 
 
 __all__ = ["MODELS", "TINY", "load_profile", "unit_data", "unit_train_step", "unit_eval_chunk", "unit_probe_fit",
-           "unit_planning_decision", "unit_los_cell", "peak_gb"]
+           "unit_planning_decision", "unit_learned_job_decision", "unit_los_cell", "peak_gb"]

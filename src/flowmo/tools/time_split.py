@@ -78,7 +78,8 @@ def workflow_jobs(configfiles, workdir=".", snakefile=None) -> list[Job]:
         jobs = sorted(dag.jobs, key=lambda j: (j.rule.name, str(j.benchmark or ""), str(j.output)))
         index = {job: i for i, job in enumerate(jobs)}
         return [Job(rule=job.rule.name, stage=Path(job.rule.snakefile).stem if job.rule.snakefile else "",
-                    threads=int(job.threads), priority=int(job.rule.priority),
+                    threads=int(job.threads),
+                    priority=int(job.rule.expand_priority(job.wildcards_dict, job.input, job.attempt)),
                     benchmark=str(job.benchmark) if job.benchmark else None,
                     needs=tuple(sorted(index[d] for d in dag.dependencies[job])))
                 for job in jobs]
