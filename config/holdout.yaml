@@ -4,8 +4,9 @@
 #   .venv/bin/snakemake --cores 2 ood --configfile config/holdout.yaml
 # Run it in a checkout of its own (or with --directory elsewhere): its training split lacks the family, so its
 # datasets and models are not the default run's, and it would replace them under results/. Not part of `all`.
-# Its four trainings are the default's, 4,000 steps each: about 1 h 10 min on a 2-core AMD EPYC at 2.45 GHz
-# (AVX2), then the evaluation outside the training distribution. At the 1,600 steps of before it took 13 min
+# Its four trainings are the default's, 4,000 steps each: 136 job-minutes in the reference run on a 2-core AMD EPYC
+# at 2.45 GHz (AVX2), at least PlaNet/RSSM's 74 minutes two at a time (reference/default/jobs.csv), then the
+# evaluation outside the training distribution. At the 1,600 steps of before it took 13 min
 # 53 s in all on a 2-core AMD EPYC (Zen 5, 2.6 GHz, AVX-512) on 2026-12-24 (docs/experiments.md, "Results log").
 #
 # The family held out: vortex, the one family whose flow is a single rotating core. Its nearest relatives in

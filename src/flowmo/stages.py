@@ -48,8 +48,9 @@ TRAINING_ORDER = ("rssm", "flowmo", "tdmpc2", "lewm")
 
 
 def training_priority(model: str) -> int:
-    """The training rule's priority for ``model``: above every other rule's (0), the longest training highest."""
-    return 10 + len(TRAINING_ORDER) - TRAINING_ORDER.index(model)
+    """The training rule's priority for ``model``: above every other rule's (0), the longest training highest; a
+    model not in ``TRAINING_ORDER`` (one a user adds) after those."""
+    return 10 + (len(TRAINING_ORDER) - TRAINING_ORDER.index(model) if model in TRAINING_ORDER else 0)
 
 
 ARCHITECTURE = FIGURES["architecture"].sections

@@ -339,7 +339,8 @@ def reference_folder(cfg: dict) -> Path | None:
     return path if path.is_absolute() else REPO_ROOT / path
 
 
-def install_model(model: str, cfg: dict, model_file, metrics, train_seed: int = 0, log=print) -> dict:
+def install_model(model: str, cfg: dict, model_file, metrics, reference=None, train_seed: int = 0,
+                  log=print) -> dict:
     """Install ``model``'s trained file and its metrics from the reference ``train.from`` in place of training:
     ``<reference>/models/<model>.pt`` and ``.metrics.csv``, the model file checked against the sha256 the
     reference's manifest records for it, and against this profile (``load_model``: image size, hull scale,
@@ -351,7 +352,7 @@ def install_model(model: str, cfg: dict, model_file, metrics, train_seed: int = 
     from flowmo.checkpoints import load_model
     from flowmo.io import atomic_write_bytes
 
-    ref = reference_folder(cfg)
+    ref = reference_folder(cfg if reference is None else {"train": {"from": str(reference)}})  # the rule passes it
     if ref is None:
         raise TrainingError("install_model: train.from is null (this run trains its models)")
     if int(train_seed) != 0:

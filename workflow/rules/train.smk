@@ -40,7 +40,8 @@ rule train:
     shell:
         (
             "flowmo install-model --model {wildcards.model} --train-seed {params.train_seed} "
-            "--out model_file={output.model} --out metrics={output.metrics} > {log} 2>&1"
+            "--in reference={params.source} --out model_file={output.model} --out metrics={output.metrics} "
+            "> {log} 2>&1"
             if TRAIN_FROM
             else "flowmo train --model {wildcards.model} --train-seed {params.train_seed} --in data={input.data} "
             "--out model_file={output.model} --out metrics={output.metrics} "
