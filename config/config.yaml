@@ -199,6 +199,12 @@ plan:                            # downstream planning grid: 8 methods x 2 boats
     turn_limit: {twin: 1.0, triangle: 1.0}   # the largest yaw command of the heading law
   ceiling:                       # the planner's ceiling: plan.planner over the true simulator, a diagnostic
     episodes: null               # of the grid on its own paired episodes; per cell, the first N (null: all)
+  ladder:                        # the planner's ladder: the ceiling degraded one way at a time, a diagnostic
+    episodes: 1                  # of the grid on its own paired episodes; per cell, the first N (PROTOCOL 25)
+    pose: [0.16, 0.06]           # common error of the current pose: sigma [m per axis, rad]
+    velocity: [0.08, 0.05]       # with it, of the velocity: sigma [m/s per axis, rad/s]
+    candidate: [[0.025, 0.015], [0.05, 0.03], [0.1, 0.06]]  # each candidate's own velocity error, 3 sizes
+    response_every: 40           # steps between differential-response measurements of an episode
   planner:                       # the one sampling planner of the four learned methods
     candidates: 32               # paper: 512 (PROTOCOL 16: the ceiling and cost of each budget tried)
     horizon: 45                  # the paper's: the twin must turn before it can move where it is going

@@ -38,6 +38,8 @@ plan:
   episodes: 50                   # 8 methods x 2 boats x 4 tasks x 10 families = 640 cells x 50 episodes
   ceiling:
     episodes: 10                 # the ceiling's first 10 episodes of each cell: 400 of 2,000 per boat (PROTOCOL 16)
+  ladder:
+    episodes: 10                 # the ladder's, as the ceiling's (PROTOCOL 25)
   planner:
     candidates: 512
     horizon: 45

@@ -34,6 +34,9 @@ plan:                            # 8 methods x 2 boats x 1 task x 2 families = 3
   tasks: [reach]
   group_flows: false             # one job per learned cell, which the suite compares grouping with
   flows: [none, uniform]
+  ladder:
+    episodes: null               # every episode of the grid's (one per cell)
+    response_every: 5            # every decision
   planner:
     candidates: 8
     horizon: 5

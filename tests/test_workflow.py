@@ -76,10 +76,12 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     evaluation = {"gather_prediction", "ablation", "probes", "tab_ablation", "tab_probes", "fig_prediction_success"} \
         | reports | ood
     planning = {"summarize_plan", "los_calibration", "fig_los_calibration", "tab_planning", "fig_failure_by_flow",
-                "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength", "tab_ceiling"} | reports
+                "fig_prediction_success", "failure_by_strength", "fig_failure_by_strength", "tab_ceiling",
+                "summarize_ladder", "tab_ladder", "fig_ladder"} | reports
     got = planned(workdir, render)
-    assert set(got) == {"all", "plan_cell_learned", "fig_qualitative_rollouts", "train", "evaluate"} | evaluation \
-        | planning, "images change: models retrain, learned cells replan, LOS cells stay"
+    assert set(got) == {"all", "plan_cell_learned", "ladder_response", "fig_qualitative_rollouts", "train",
+                        "evaluate"} | evaluation | planning, \
+        "images change: models retrain, learned cells replan, LOS cells stay"
     assert got["train"] == got["evaluate"] == len(MODELS), "every model"
     assert got["evaluate_ood"] == len(cfg["ood"]["splits"]), "each split outside the training distribution, once"
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
@@ -87,7 +89,8 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     arch.write_text(base + "\nmodels:\n  lewm:\n    latent: 96\n")
     got = planned(workdir, arch)
     assert set(got) == {"all", "train", "count_params", "evaluate", "gather_prediction", "probes",
-                        "plan_cell_learned", "tab_params", "tab_probes", "fig_prediction_success"} | ood | planning, \
+                        "plan_cell_learned", "ladder_response", "tab_params", "tab_probes",
+                        "fig_prediction_success"} | ood | planning, \
         "one model's architecture: that model and what reads it (not FlowMo-WM's ablation or architecture figure)"
     assert got["train"] == got["evaluate"] == 1, "that model's training and evaluation only"
     assert got["plan_cell_learned"] == cells_per_method, "only that model's cells"
@@ -104,20 +107,21 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     planner = tmp_path / "planner.yaml"
     planner.write_text(base.replace("candidates: 8", "candidates: 12"))
     got = planned(workdir, planner)
-    assert set(got) == {"all", "plan_cell_learned", "plan_cell_ceiling", "summarize_ceiling",
-                        "fig_qualitative_rollouts"} | planning, \
-        "a planner setting reruns the learned cells, the planner's ceiling and what reads them only"
+    assert set(got) == {"all", "plan_cell_learned", "plan_cell_ceiling", "summarize_ceiling", "plan_ladder_rung",
+                        "ladder_response", "fig_qualitative_rollouts"} | planning, \
+        "a planner setting reruns the learned cells, the planner's ceiling and ladder and what reads them only"
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method and got["plan_cell_ceiling"] == cells_per_method
     one = tmp_path / "one_method.yaml"
     one.write_text(base.replace("plan:", "plan:\n  overrides:\n    rssm: {candidates: 12}", 1))
     got = planned(workdir, one)
-    assert set(got) == {"all", "plan_cell_learned"} | planning, "one method's planning setting: its cells only"
-    assert got["plan_cell_learned"] == cells_per_method
+    assert set(got) == {"all", "plan_cell_learned", "ladder_response"} | planning, \
+        "one method's planning setting: its cells only"
+    assert got["plan_cell_learned"] == cells_per_method and got["ladder_response"] == 2, "and its response per boat"
     episodes = tmp_path / "episodes.yaml"
     episodes.write_text(base.replace("\n  episodes: 1\n", "\n  episodes: 2\n"))
     got = planned(workdir, episodes)
     assert set(got) == {"all", "plan_cell_learned", "plan_cell_los", "plan_cell_ceiling", "summarize_ceiling",
-                        "fig_qualitative_rollouts"} | planning
+                        "plan_ladder_rung", "ladder_response", "fig_qualitative_rollouts"} | planning
     assert got["plan_cell_learned"] == len(MODELS) * cells_per_method
     assert got["plan_cell_los"] == len(LOS_METHODS) * cells_per_method and got["plan_cell_ceiling"] == cells_per_method
     wider = tmp_path / "wider.yaml"

@@ -32,12 +32,12 @@ CEILING = "plan/ceiling_summary.csv"
 REFERENCE_FILES = (PREDICTION, PLANNING, CLAIMS, MANIFEST)
 #: The run's other summaries, which a reference keeps where the run's profile made them (each stage's file: the
 #: prediction summary, the ablation, the probes, the evaluation outside the training distribution, every planning
-#: episode, the planner's ceiling, the LOS calibration, failure against flow strength, the parameter table, and
-#: the two pages). On one machine kind the comparison holds each to the reference's bytes.
+#: episode, the planner's ceiling, the LOS calibration, failure against flow strength, the planner's ladder, the
+#: parameter table, and the two pages). On one machine kind the comparison holds each to the reference's bytes.
 REFERENCE_EXTRA = ("eval/prediction_summary.csv", "eval/ablation.csv", "eval/probes.csv", "eval/ood_summary.csv",
                    "eval/ood_bins.csv", "plan/episodes.csv", CEILING, "plan/ceiling_episodes.csv",
                    "plan/los_calibration.csv", "plan/flow_strength.csv", "plan/failure_by_strength.csv",
-                   "tables/params.csv", "claims.md", "summary.md")
+                   "plan/ladder.csv", "tables/params.csv", "claims.md", "summary.md")
 #: Where a reference keeps the run's model files (``results/models/<model>.pt``, training seed 0's) and their
 #: training metrics (``<model>.metrics.csv``: the losses, and the step times, which differ between any two runs).
 MODELS_DIR = "models"

@@ -157,11 +157,17 @@ def reference_wall(runs: list[dict], manifest: dict) -> float | None:
     return None if row is None else float(row["wall_s"])
 
 
+def profile_files(manifest: dict) -> str:
+    """The run's config files as runs.csv names them: in order, each once (Snakemake lists config/config.yaml, the
+    workflow's own, again where the command names it too)."""
+    return " + ".join(dict.fromkeys(manifest.get("profile", {}).get("files") or []))
+
+
 def reference_row(runs: list[dict], manifest: dict) -> dict | None:
     """The row of ``runs.csv`` of the run whose manifest is ``manifest``: its commit, profile files and CPU
     clock; None where there is none."""
     repo, machine = manifest.get("repository", {}), manifest.get("machine", {})
-    files = " + ".join(manifest.get("profile", {}).get("files") or [])
+    files = profile_files(manifest)
     return next((r for r in runs if r["commit"] and (repo.get("commit") or "").startswith(r["commit"])
                  and r["files"] == files and str(r["cpu_mhz"]) == str(machine.get("cpu_mhz"))), None)
 
@@ -257,7 +263,7 @@ def record_run(path, manifest: dict, wall_s: float, date: str, note: str = "") -
     rows = read_runs(path) if path.is_file() else []
     m, r = manifest.get("machine", {}), manifest.get("repository", {})
     new = {"date": date, "commit": (r.get("commit") or "")[:12], "profile": manifest["profile"]["name"],
-           "files": " + ".join(manifest["profile"].get("files") or []),
+           "files": profile_files(manifest),
            "cpu": m.get("cpu") or "", "cpu_mhz": str(m.get("cpu_mhz") or ""), "cores": str(m.get("cores") or ""),
            "torch_cpu_capability": m.get("torch_cpu_capability") or "", "wall_s": f"{wall_s:.0f}", "note": note}
     key = ("date", "commit", "files", "cpu_mhz")

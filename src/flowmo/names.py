@@ -85,6 +85,12 @@ PAPER_METHODS = PAPER_MODELS + LOS_METHODS
 #: perfect prediction, so the best any world model can reach with that planner (the planner's ceiling).
 DIAGNOSTIC_REGISTRY = {"ceiling": Method("Planner + true simulator", "#000000", "Ceiling")}
 DIAGNOSTICS = tuple(DIAGNOSTIC_REGISTRY)
+#: The rungs of the planner's ladder (``flowmo.plan.ladder``): the ceiling degraded one way at a time, the errors
+#: common to every candidate first, then each candidate's own at three sizes (``plan.ladder``).
+LADDER_RUNGS = ("pose", "velocity", "flow_hidden", "candidate_1", "candidate_2", "candidate_3")
+LADDER_LABELS = {"pose": "Pose off (common)", "velocity": "Pose and velocity off (common)",
+                 "flow_hidden": "Flow hidden", "candidate_1": "Own velocity error, small",
+                 "candidate_2": "Own velocity error, medium", "candidate_3": "Own velocity error, large"}
 
 _ALL_METHODS = {**MODEL_REGISTRY, **LOS_REGISTRY, **DIAGNOSTIC_REGISTRY}
 LABELS = {m: e.label for m, e in _ALL_METHODS.items()}

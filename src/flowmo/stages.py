@@ -24,12 +24,12 @@ from flowmo.errors import FlowmoError
 from flowmo.figures import FIGURES
 from flowmo.figures import entries as figure_entries
 from flowmo.figures import module as figure_module
-from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, METHODS, MODELS, SPLITS, TASKS
+from flowmo.names import BOATS, DIAGNOSTICS, FLOW_FAMILIES, LADDER_RUNGS, METHODS, MODELS, SPLITS, TASKS
 
 #: The choices of each identity a stage can take (its wildcards). ``train_seed`` is one of ``train.seeds``: any
 #: non-negative integer, 0 where not given. ``ood`` is a name of ``ood.splits`` (``str``: any such name).
 IDENTITIES = {"split": SPLITS, "model": MODELS, "method": METHODS + DIAGNOSTICS, "boat": BOATS, "task": TASKS,
-              "flow": FLOW_FAMILIES, "train_seed": None, "ood": str}
+              "flow": FLOW_FAMILIES, "train_seed": None, "ood": str, "rung": LADDER_RUNGS}
 #: An ``ood.splits`` name (the config schema's pattern).
 OOD_NAME = re.compile(r"[a-z][a-z0-9_]*")
 #: Config paths that say which jobs a run has, not what any job computes: no job's config holds them, so adding a
@@ -119,6 +119,17 @@ STAGES = {
                                "planner over the true simulator (a diagnostic, not one of the paper's methods)",
                                ("seed", "sim", "plan.episodes", "plan.ceiling", "plan.planner"),
                                ("method", "boat", "task", "flow")),
+    "plan_ladder_rung": Stage("flowmo.plan.ladder:write_rung", "one rung of the planner's ladder for one boat: the "
+                              "shared planner over the true simulator degraded one way (a diagnostic)",
+                              ("seed", "sim", "plan.episodes", "plan.tasks", "plan.flows", "plan.ladder",
+                               "plan.planner"), ("rung", "boat")),
+    "ladder_response": Stage("flowmo.plan.ladder:replay_response", "one learned model's differential response on "
+                             "its learned cells' states of one boat (the planner's ladder)",
+                             ("seed", "sim", "render", "plan.episodes", "plan.tasks", "plan.flows", "plan.ladder",
+                              "plan.planner"), ("method", "boat"), torch=True),
+    "summarize_ladder": Stage("flowmo.plan.ladder:summarize_ladder", "the planner's ladder and every learned model's "
+                              "differential response into its table", ("seed", "eval.bootstrap", "plan.ladder",
+                                                                       "plan.planner")),
     "summarize_plan": Stage("flowmo.plan.cell:summarize", "the planning cells' CSVs into the grid's summary"),
     "los_calibration": Stage("flowmo.plan.calibration:write_los_calibration",
                              "the grid's LOS cells against the paper's LOS block, by task, family and flow strength",
@@ -193,7 +204,7 @@ def job_config(cfg: dict, stage: str, **given) -> dict:
             for k in keys[:-1]:
                 node = node[k]
                 dst = dst.setdefault(k, {})
-            dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] else \
+            dst[keys[-1]] = planner_for(cfg, ids["method"]) if keys == ["plan", "planner"] and "method" in ids else \
                 copy.deepcopy(node[keys[-1]])  # a copy: the keys dropped below stay in the caller's config
         except KeyError:
             raise StageError(f"{stage}: the config has no {'.'.join(keys)} (for its job "

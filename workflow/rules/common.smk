@@ -11,6 +11,7 @@ from flowmo.names import (
     BOATS,
     DIAGNOSTICS,
     FLOW_FAMILIES,
+    LADDER_RUNGS,
     LOS_METHODS,
     METHODS,
     MODELS,

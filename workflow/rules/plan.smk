@@ -116,6 +116,79 @@ rule summarize_ceiling:
         "flowmo summarize-ceiling {input} --out summary={output.summary} --out episodes={output.episodes} > {log} 2>&1"
 
 
+# The planner's ladder: the ceiling degraded one way at a time (one job per rung and boat), each learned model's
+# differential response on its own cells' states (one job per model and boat), and their table.
+rule plan_ladder_rung:
+    output:
+        episodes="results/plan/ladder/{rung}/{boat}.csv",
+        response="results/plan/ladder/{rung}/{boat}.response.csv",
+    log:
+        "results/logs/plan/ladder/{rung}/{boat}.log",
+    benchmark:
+        "results/benchmarks/plan/ladder/{rung}/{boat}.tsv"
+    wildcard_constraints:
+        rung="|".join(LADDER_RUNGS),
+    conda:
+        CONDA_ENV
+    threads: 1
+    params:
+        cfg=job("plan_ladder_rung"),
+    shell:
+        "flowmo plan-ladder-rung --rung {wildcards.rung} --boat {wildcards.boat} --out episodes={output.episodes} "
+        "--out response={output.response} > {log} 2>&1"
+
+
+rule ladder_response:
+    input:
+        model="results/models/{method}.pt",
+        cells=lambda wildcards: expand(
+            "results/plan/{method}/{boat}/{task}/{flow}.trajectories.npz",
+            method=wildcards.method,
+            boat=wildcards.boat,
+            task=config["plan"]["tasks"],
+            flow=config["plan"]["flows"],
+        ),
+    output:
+        "results/plan/ladder/response/{method}/{boat}.response.csv",
+    log:
+        "results/logs/plan/ladder/response/{method}/{boat}.log",
+    benchmark:
+        "results/benchmarks/plan/ladder/response/{method}/{boat}.tsv"
+    wildcard_constraints:
+        method="|".join(MODELS),
+    conda:
+        CONDA_ENV
+    threads: 1
+    params:
+        cells="results/plan/{method}/{boat}",
+        cfg=job("ladder_response"),
+    shell:
+        "flowmo ladder-response --method {wildcards.method} --boat {wildcards.boat} --in model_file={input.model} "
+        "--in cells={params.cells} --out response={output} --threads {threads} > {log} 2>&1"
+
+
+rule summarize_ladder:
+    input:
+        rungs=expand("results/plan/ladder/{rung}/{boat}{ext}", rung=LADDER_RUNGS, boat=BOATS,
+                     ext=(".csv", ".response.csv")),
+        responses=expand("results/plan/ladder/response/{method}/{boat}.response.csv", method=MODELS, boat=BOATS),
+        plan_summary="results/plan/summary.csv",
+        ceiling_summary="results/plan/ceiling_summary.csv",
+    output:
+        "results/plan/ladder.csv",
+    log:
+        "results/logs/plan/ladder.log",
+    benchmark:
+        "results/benchmarks/plan/ladder.tsv"
+    conda:
+        CONDA_ENV
+    params:
+        cfg=job("summarize_ladder"),
+    shell:
+        "flowmo summarize-ladder {input.rungs} {input.responses} --in plan_summary={input.plan_summary} "
+        "--in ceiling_summary={input.ceiling_summary} --out table={output} > {log} 2>&1"
+
+
 rule summarize_plan:
     input:
         seed_cells,

@@ -381,7 +381,7 @@ properties:
     description: the downstream planning grid (methods x boats x tasks x flow families, one job per cell)
     type: object
     additionalProperties: false
-    required: [episodes, tasks, flows, group_flows, device, rollout, los, planner, overrides, ceiling]
+    required: [episodes, tasks, flows, group_flows, device, rollout, los, planner, overrides, ceiling, ladder]
     properties:
       episodes: {type: integer, minimum: 1, description: "episodes per cell, the same ones for every method"}
       tasks:
@@ -417,6 +417,41 @@ properties:
           episodes:
             description: "episodes per cell: the first this many of each cell's (null: all of plan.episodes)"
             type: [integer, "null"]
+            minimum: 1
+      ladder:
+        description: "the planner's ladder, a diagnostic beside the ceiling: the shared planner over the true
+          simulator degraded one way at a time, and each learned model's differential response
+          (flowmo.plan.ladder, PROTOCOL 25)"
+        type: object
+        additionalProperties: false
+        required: [episodes, pose, velocity, candidate, response_every]
+        properties:
+          episodes:
+            description: "episodes per cell: the first this many of each cell's (null: all of plan.episodes)"
+            type: [integer, "null"]
+            minimum: 1
+          pose:
+            description: "rung pose: sigma of the common error of the current pose, [m per axis, rad]"
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 2
+            maxItems: 2
+          velocity:
+            description: "rung velocity: with the pose's, sigma of the common error of the velocity, [m/s per
+              axis (surge, sway), rad/s]"
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 2
+            maxItems: 2
+          candidate:
+            description: "rungs candidate_1..3: sigma of each candidate's own velocity error, [m/s, rad/s] each"
+            type: array
+            items: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2}
+            minItems: 3
+            maxItems: 3
+          response_every:
+            description: "steps between the differential-response measurements of a running episode"
+            type: integer
             minimum: 1
       los:
         description: "the LOS controllers' unstated details, the same for every LOS controller of a boat

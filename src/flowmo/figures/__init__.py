@@ -34,6 +34,7 @@ class Output:
 
 
 SUMMARY = "results/plan/summary.csv"
+LADDER = "results/plan/ladder.csv"
 
 FIGURES = {
     "prediction_success": Output(
@@ -71,6 +72,15 @@ FIGURES = {
         "faster flows, sharper flows) continuing it, with 95 % bootstrap intervals over episodes "
         "(``results/eval/ood_bins.csv``). It backs the claims report's reported rows for the Discussion's \"the "
         "inferred context may extrapolate poorly\" (``paper/PROTOCOL.md`` section 23)."),
+    "ladder": Output(
+        "supplementary figure: the planner's ladder, and where each learned planner sits on it",
+        {"ladder": LADDER},
+        "Supplementary figure (the paper has none like it): planning success against the differential error at "
+        "h = 20, one minus the share of the true differences between candidates that the planner's model "
+        "predicts, for the shared planner over the true simulator (the ceiling, at 0), degraded one way at a "
+        "time (the ladder: a common pose or velocity error, the flow hidden, each candidate's own velocity error "
+        "at three sizes) and over each learned world model, measured on its own planning cells' states, with 95 % "
+        "Wilson and bootstrap intervals (``results/plan/ladder.csv``; ``paper/PROTOCOL.md`` section 25)."),
     "qualitative_rollouts": Output(
         "qualitative rollouts figure", "row_inputs",
         "Representative FlowMo-WM planning executions: one row per task, each with its own flow family; first, "
@@ -116,6 +126,15 @@ TABLES = {
         "diagnostic, not one of the paper's methods) beside each learned planner over its world model, on the same "
         "paired episodes (the ceiling on the first ``plan.ceiling.episodes`` of each cell). A low ceiling means "
         "the planner limits the task; a high ceiling over a low learned planner, the model."),
+    "ladder": Output(
+        "supplementary table: the planner's ladder beside the learned planners",
+        {"ladder": LADDER},
+        "Supplementary table (the paper has none like it): per boat, planning success (95 % Wilson, counts) and "
+        "the differential response at h = 20 (gain, explained share, Spearman rank correlation of the route "
+        "costs, with 95 % bootstrap intervals over episodes) of the shared planner over the true simulator, "
+        "over that simulator degraded one way at a time, and over each learned world model. A learned planner "
+        "that sits on the curve of the candidates' own errors loses the task through its differences between "
+        "commands, not through its common error."),
     "params": Output(
         "the parameter-count table", {"params": "results/tables/params.csv"},
         "Parameter counts of the world models against the paper's.", formats=("tex", "md")),

@@ -70,11 +70,12 @@ def run_los(method: str, boats, params: np.ndarray, flows, instances: list[TaskI
 
 
 def run_planned(predictor, planner, boats, params, flows, instances, dt, substeps, replan_every=1,
-                live_only=False) -> dict:
+                live_only=False, on_plan=None) -> dict:
     """Episodes driven by the sampling planner over ``predictor`` (replanning every ``replan_every`` steps).
 
     ``live_only``: each decision plans only the episodes still running (the predictor takes ``rows``); an
     episode's own draws and plans are the same either way, up to the float order of the batched products.
+    ``on_plan(t, state, tracker, mean)``, if given, is told every decision's plan (the ladder's measurements).
     """
     plan = {}
 
@@ -85,6 +86,8 @@ def run_planned(predictor, planner, boats, params, flows, instances, dt, substep
                 planner.shift(replan_every)
             live = ~tracker.done if live_only else None
             plan["mean"] = planner.plan(predictor, tracker.goals, tracker.idx, tracker.n_goals, live)
+            if on_plan is not None:
+                on_plan(t, state, tracker, plan["mean"])
         return plan["mean"][:, k]
 
     return run_episodes(policy, boats, params, flows, instances, dt, substeps, observe=predictor.observe)

@@ -192,11 +192,10 @@ def _runs(root: Path) -> list[dict]:
 
 def _reference_kind(root: Path) -> dict:
     """The reference run's row of runs.csv (its commit, profile files and clock)."""
-    import json
-
     from flowmo.estimate import reference_row
+    from flowmo.results import read_manifest
 
-    row = reference_row(_runs(root), json.loads((root / REFERENCE / "manifest.json").read_text()))
+    row = reference_row(_runs(root), read_manifest(root / REFERENCE))
     if row is None:
         raise DocsError(f"reference/runs.csv has no row of the reference run ({REFERENCE}/manifest.json's commit, "
                         f"profile files and clock): `flowmo reference ... --wall` adds it")

@@ -30,8 +30,6 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def main(args) -> int:
-    import json
-
     from flowmo.config import REPO_ROOT, load
     from flowmo.estimate import (
         ALLOWANCE_MIN,
@@ -48,10 +46,11 @@ def main(args) -> int:
         unit_names,
     )
     from flowmo.manifest import header_lines, machine
+    from flowmo.results import read_manifest
     from flowmo.tools.time_split import workflow_jobs
 
     ref = args.reference or REPO_ROOT / "reference" / "default"
-    manifest = json.loads((ref / "manifest.json").read_text())
+    manifest = read_manifest(ref)
     ref_jobs, ref_units = read_jobs(ref / JOBS), read_units(ref / UNITS)
     runs = ref.parent / RUNS
     ref_wall = reference_wall(read_runs(runs), manifest) if runs.is_file() else None

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 from pathlib import Path
 
 
@@ -35,17 +34,15 @@ def main(args) -> int:
     from flowmo.config import REPO_ROOT, load
     from flowmo.estimate import RUNS, parse_wall, record_run, write_jobs, write_units
     from flowmo.manifest import machine
+    from flowmo.results import read_manifest
     from flowmo.summary import write_summary
 
     wall = parse_wall(args.wall) if args.wall else None
-    manifest = json.loads((args.run / "manifest.json").read_text()) if (args.run / "manifest.json").is_file() \
-        else None
-    if manifest is None:
-        raise CompareError(f"{args.run / 'manifest.json'}: missing (the claims rule writes it)")
+    date = args.date or datetime.datetime.now(datetime.UTC).date().isoformat()
+    manifest = read_manifest(args.run)
     if args.record_only:
         if wall is None:
             raise CompareError("--record-only needs the run's --wall")
-        date = args.date or datetime.datetime.now(datetime.UTC).date().isoformat()
         rows = record_run(args.reference.parent / RUNS, manifest, wall, date, args.note)
         print(f"{args.reference.parent / RUNS}: {len(rows)} measured runs")
         return 0
@@ -63,7 +60,6 @@ def main(args) -> int:
     write_units(load(files), args.reference)
     print(f"{args.reference / 'units.csv'}: this machine's unit times")
     if wall is not None:
-        date = args.date or datetime.datetime.now(datetime.UTC).date().isoformat()
         rows = record_run(args.reference.parent / RUNS, manifest, wall, date, args.note)
         print(f"{args.reference.parent / RUNS}: {len(rows)} measured runs")
     return 0
