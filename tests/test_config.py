@@ -69,12 +69,14 @@ def test_job_config_holds_exactly_what_the_stage_reads(cfg):
     assert learned["rssm"]["plan"]["planner"]["candidates"] == 96, "a method's overrides are merged in"
     assert learned["flowmo"]["plan"]["planner"] == cfg["plan"]["planner"], "and only into its own cells"
     assert "overrides" not in learned["rssm"]["plan"] and "tasks" not in learned["rssm"]["plan"]
+    rung = job_config(c, "plan_ladder_rung", rung="pose", boat="twin")
+    assert rung["plan"]["planner"] == cfg["plan"]["planner"], "the ladder's planner is the shared one, no method's"
     assert list(job_config(cfg, "generate_dataset", split="train")) == ["data", "seed", "sim"], "sorted keys"
     with pytest.raises(ValueError, match="model 'mpc' is not one of"):
         job_config(cfg, "train", model="mpc")
     for name, st in STAGES.items():  # every stage's paths exist in the default config
         ids = {k: {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach",
-                   "flow": "none", "train_seed": 1, "ood": "stronger"}[k] for k in st.ids}
+                   "flow": "none", "train_seed": 1, "ood": "stronger", "rung": "pose"}[k] for k in st.ids}
         job_config(cfg, name, **ids)
 
 
@@ -87,13 +89,13 @@ def test_the_hull_scale_reruns_the_stages_that_see_frames_and_no_other(cfg):
     other = copy.deepcopy(cfg)
     other["render"]["hull_scale"] = 2.5
     ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
-           "train_seed": 0, "ood": "stronger"}
+           "train_seed": 0, "ood": "stronger", "rung": "pose"}
     changed = {name for name, st in STAGES.items()
                if job_config(cfg, name, **{k: ids[k] for k in st.ids})
                != job_config(other, name, **{k: ids[k] for k in st.ids})}
     # the training rule's two verbs: training, and installing a reference's models (train.from)
     assert changed == {"train", "install_model", "evaluate", "ablation", "probes", "evaluate_ood",
-                       "plan_cell_learned", "plan_cells_learned", "paper_numbers", "claims"}
+                       "plan_cell_learned", "plan_cells_learned", "ladder_response", "paper_numbers", "claims"}
     for bad in ("large", 0, -1):
         wrong = copy.deepcopy(cfg)
         wrong["render"]["hull_scale"] = bad
@@ -110,7 +112,7 @@ def test_training_seeds_decide_which_jobs_exist_and_no_jobs_config(cfg):
     three["train"]["seeds"] = [0, 1, 2]
     validate(three)
     ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
-           "ood": "stronger"}
+           "ood": "stronger", "rung": "pose"}
     for name, st in STAGES.items():
         one = job_config(cfg, name, **{k: ids[k] for k in st.ids if k in ids})
         assert one == job_config(three, name, **{k: ids[k] for k in st.ids if k in ids}), name
@@ -204,7 +206,7 @@ def test_train_from_is_in_no_jobs_config_and_no_models_fingerprint(cfg):
     other["train"]["from"] = "reference/default"
     validate(other)
     ids = {"split": "train", "model": "flowmo", "method": "flowmo", "boat": "twin", "task": "reach", "flow": "none",
-           "train_seed": 0, "ood": "stronger"}
+           "train_seed": 0, "ood": "stronger", "rung": "pose"}
     for name, st in STAGES.items():
         assert job_config(cfg, name, **{k: ids[k] for k in st.ids}) == \
             job_config(other, name, **{k: ids[k] for k in st.ids}), name

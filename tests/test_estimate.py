@@ -102,6 +102,12 @@ def test_runs_csv_keeps_one_row_per_run_and_finds_the_references(tmp_path):
     assert rows[0]["files"] == "config/config.yaml"
     assert reference_wall(rows, manifest()) == 4212
     assert reference_wall(rows, manifest(commit="d" * 40)) is None
+    # Snakemake lists the workflow's own config/config.yaml again where the command names it: one row names it once
+    twice = manifest()
+    twice["profile"]["files"] = ["config/config.yaml", "config/config.yaml", "config/from-reference.yaml"]
+    rows = record_run(path, twice, 2119, "2026-12-25")
+    assert rows[-1]["files"] == "config/config.yaml + config/from-reference.yaml"
+    assert reference_wall(rows, twice) == 2119
 
 
 def test_a_reference_without_its_tables_or_with_a_bad_one_is_refused_naming_it(tmp_path):

@@ -97,7 +97,9 @@ def test_second_run_does_nothing_and_changes_rerun_only_what_depends_on_them(wor
     style = tmp_path / "eval.yaml"
     style.write_text(base.replace("bootstrap: 50", "bootstrap: 60"))
     got = planned(workdir, style)
-    assert set(got) == {"all", "evaluate"} | evaluation and got["evaluate"] == len(MODELS)
+    # the ladder's summary draws its bootstrap intervals with the same count
+    assert set(got) == {"all", "evaluate", "summarize_ladder", "tab_ladder", "fig_ladder"} | evaluation
+    assert got["evaluate"] == len(MODELS)
     split = tmp_path / "ood.yaml"
     split.write_text(base.replace("stronger: {episodes: 6,", "stronger: {episodes: 8,"))
     got = planned(workdir, split)

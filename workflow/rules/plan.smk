@@ -169,8 +169,9 @@ rule ladder_response:
 
 rule summarize_ladder:
     input:
-        rungs=expand("results/plan/ladder/{rung}/{boat}{ext}", rung=LADDER_RUNGS, boat=BOATS,
-                     ext=(".csv", ".response.csv")),
+        rungs=expand(
+            "results/plan/ladder/{rung}/{boat}{ext}", rung=LADDER_RUNGS, boat=BOATS, ext=(".csv", ".response.csv")
+        ),
         responses=expand("results/plan/ladder/response/{method}/{boat}.response.csv", method=MODELS, boat=BOATS),
         plan_summary="results/plan/summary.csv",
         ceiling_summary="results/plan/ceiling_summary.csv",

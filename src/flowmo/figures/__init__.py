@@ -76,8 +76,9 @@ FIGURES = {
         "supplementary figure: the planner's ladder, and where each learned planner sits on it",
         {"ladder": LADDER},
         "Supplementary figure (the paper has none like it): planning success against the differential error at "
-        "h = 20, one minus the share of the true differences between candidates that the planner's model "
-        "predicts, for the shared planner over the true simulator (the ceiling, at 0), degraded one way at a "
+        "h = 20 (top: one minus the share of the true differences between candidates that the planner's model "
+        "predicts) and against the ranking error (bottom: one minus the rank correlation of its route costs with "
+        "the true ones), for the shared planner over the true simulator (the ceiling, at 0), degraded one way at a "
         "time (the ladder: a common pose or velocity error, the flow hidden, each candidate's own velocity error "
         "at three sizes) and over each learned world model, measured on its own planning cells' states, with 95 % "
         "Wilson and bootstrap intervals (``results/plan/ladder.csv``; ``paper/PROTOCOL.md`` section 25)."),

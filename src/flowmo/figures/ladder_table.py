@@ -2,9 +2,10 @@
 
 Per boat: the planner's ceiling (the shared planner over the true simulator), each rung of the ladder (that
 planner with its simulator degraded one way: ``flowmo.plan.ladder``) and each learned planner over its world
-model, with the success % (95 % Wilson interval and counts) and the differential response at h = 20 (the
-planner's horizon where it is shorter): gain, explained share and rank correlation with the true simulator,
-with 95 % bootstrap intervals over episodes. Reads ``results/plan/ladder.csv``.
+model, with the success % (95 % Wilson interval and counts), the differential response at h = 20 (the
+planner's horizon where it is shorter): gain and explained share, and the rank correlation of its route
+costs (over the whole horizon) with the true simulator's, with 95 % bootstrap intervals over episodes. Reads
+``results/plan/ladder.csv``.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def build(ladder, tex, csv, md) -> None:
     rows = read_csv(ladder, LADDER_COLUMNS)
     h = mid_horizon(rows)
     header = ["Boat", "Planner's model", "Error", "Success % [95 %] (k/n)", f"Gain @{h}", f"Explained @{h}",
-              f"Rank corr. @{h}"]
+              "Rank corr. (route cost)"]
     out = []
     for boat in BOATS:
         got = [r for r in rows if r["boat"] == boat and int(r["h"]) == h]

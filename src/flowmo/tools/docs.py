@@ -235,21 +235,37 @@ def _job_count(root: Path, files: tuple) -> int:
                    if j.rule != "all")
 
 
+def _measured(root: Path, files: tuple) -> dict | None:
+    """The latest measured run of ``files`` over config/config.yaml on the reference's machine kind, if any."""
+    ref, merged = _reference_kind(root), " + ".join(("config/config.yaml", *files))
+    measured = [r for r in _runs(root) if r["files"] == merged and r["cpu_mhz"] == ref["cpu_mhz"]]
+    return max(measured, key=lambda r: r["date"]) if measured else None
+
+
+def from_reference_time(root: Path) -> str:
+    """The measured run from the reference's models (config/from-reference.yaml), as a sentence."""
+    from flowmo.estimate import minutes
+
+    last = _measured(root, ("config/from-reference.yaml",))
+    if last is None:
+        return "Not yet measured on the reference's kind (`.venv/bin/flowmo estimate --configfile ...` projects it)."
+    return (f"On the reference's kind it took {minutes(float(last['wall_s']))} from an empty `results/` on a "
+            f"{_machine(last)} ({last['date']}, at {last['commit'][:7]}): {last['note']}.")
+
+
 def profiles_overview(root: Path) -> str:
     """One row per profile: command, hardware, jobs (its DAG), time (runs.csv; the default's allowance), disk."""
     from flowmo.estimate import ALLOWANCE_MIN, minutes
 
-    ref, runs = _reference_kind(root), _runs(root)
+    ref = _reference_kind(root)
     lines = ["| profile | command | hardware | jobs | time on 2 cores | disk after the run |",
              "|---|---|---|---|---|---|"]
     for name, files, command, hardware, disk in OVERVIEW:
-        merged = " + ".join(("config/config.yaml", *files))
-        measured = [r for r in runs if r["files"] == merged and r["cpu_mhz"] == ref["cpu_mhz"]]
+        last = _measured(root, tuple(files))
         if name == "default":
             time = (f"the allowance: at most {ALLOWANCE_MIN} min from an empty `results/` on a {_machine(ref)}, "
                     f"the reference run's kind; it took {minutes(float(ref['wall_s']))} there")
-        elif measured:
-            last = max(measured, key=lambda r: r["date"])
+        elif last:
             time = f"{minutes(float(last['wall_s']))} on a {_machine(last)} ({last['date']}, at {last['commit'][:7]})"
         elif name == "paper":
             time = "not on 2 cores: hours on one GPU, projected (`docs/performance.md`)"
@@ -320,6 +336,7 @@ def training_losses(root: Path) -> str:
 #: NAME -> generator(root) -> the block's text.
 BLOCKS = {"profiles": profiles_table, "config_keys": config_keys_table, "profiles_overview": profiles_overview,
           "runs": runs_table, "allowance": allowance_sentence, "reference_claims": reference_claims,
+          "from_reference_time": from_reference_time,
           "claims_table": claims_table,
           "reference_headline": reference_headline, "training_losses": training_losses}
 
