@@ -42,7 +42,8 @@ import numpy as np
 from flowmo.errors import FlowmoError
 from flowmo.io import read_csv_rows, write_csv
 from flowmo.names import LADDER_RUNGS
-from flowmo.plan.cell import cell_episodes, load_trajectories, planner_settings
+from flowmo.plan.cell import grid_episodes, load_trajectories, planner_settings
+from flowmo.plan.oracle import OraclePredictor
 from flowmo.plan.planner import CEMPlanner, coloured_noise, route_cost
 from flowmo.plan.runner import run_planned
 from flowmo.plan.tasks import Tracker
@@ -99,8 +100,8 @@ def _normal(blocks, tail: tuple) -> np.ndarray:
     return np.concatenate([r.standard_normal((int(c), *tail)) for r, c in blocks])
 
 
-class DegradedPredictor:
-    """The true simulator as the planner's model, degraded as one rung of the ladder says.
+class DegradedPredictor(OraclePredictor):
+    """The true simulator as the planner's model (``OraclePredictor``), degraded as one rung of the ladder says.
 
     ``blocks`` are the error's generators, one (generator, count) per cell. A common error (``pose``,
     ``velocity``) is drawn once per observation, so every candidate and round of a decision shares it; a
@@ -108,18 +109,14 @@ class DegradedPredictor:
     """
 
     def __init__(self, boat: str, params, flows, dt, substeps, candidates: int, kind: str, sigma, blocks):
-        n = len(flows)
         if kind == "flow_hidden":
-            none = make_flow("none", np.random.default_rng(0), {})
-            flows = [none] * n
-        rep = lambda xs: [x for x in xs for _ in range(candidates)]
-        self.dyn = Dynamics([boat] * n * candidates, np.repeat(params, candidates, axis=0), rep(list(flows)), dt,
-                            substeps)
+            flows = [make_flow("none", np.random.default_rng(0), {})] * len(flows)
+        super().__init__([boat] * len(flows), params, flows, dt, substeps, candidates)
         self.kind, self.sigma, self.blocks = kind, np.asarray(sigma, dtype=np.float64), blocks
-        self.state = self.offset = None
+        self.offset = None
 
     def observe(self, state, action=None) -> None:
-        self.state = state
+        super().observe(state, action)
         if self.kind in ("pose", "velocity"):
             self.offset = _normal(self.blocks, (self.sigma.size,)) * self.sigma
 
@@ -195,18 +192,11 @@ def _response_rows(entry, boat, task, flows_of, episode_of, t, live, horizons, t
 
 def _episodes(cfg: dict, boat: str, task: str):
     """The ladder's episodes of (boat, task): the first ``plan.ladder.episodes`` of each family's cell, in
-    ``plan.flows`` order; (instances, params, flows, each episode's family and number, per-cell counts)."""
+    ``plan.flows`` order; (instances, params, flows, each episode's family and number, the episodes per cell)."""
     cap = cfg["plan"]["ladder"]["episodes"]
     n = int(cfg["plan"]["episodes"]) if cap is None else min(int(cap), int(cfg["plan"]["episodes"]))
-    insts, params, flows, fam, num = [], [], [], [], []
-    for flow in cfg["plan"]["flows"]:
-        i, p, f = cell_episodes(cfg, boat, task, flow, n)
-        insts += i
-        params.append(p)
-        flows += f
-        fam += [flow] * n
-        num += list(range(n))
-    return insts, np.concatenate(params), flows, np.array(fam), np.array(num), n
+    insts, params, flows, _, fam = grid_episodes(cfg, boat, [task], cfg["plan"]["flows"], n)
+    return insts, params, flows, fam, np.tile(np.arange(n), len(cfg["plan"]["flows"])), n
 
 
 def _plan_rung_task(cfg: dict, rung: str, boat: str, task: str):
@@ -222,7 +212,7 @@ def _plan_rung_task(cfg: dict, rung: str, boat: str, task: str):
     blocks = lambda *space: [(rng_for(cfg["seed"], *space, boat, task, f), n) for f in cfg["plan"]["flows"]]
     predictor = DegradedPredictor(boat, params, flows, dt, substeps, settings.candidates, kind, sigma,
                                   blocks("ladder", rung))
-    truth = DegradedPredictor(boat, params, flows, dt, substeps, settings.candidates, "none", [], [])
+    truth = OraclePredictor([boat] * len(insts), params, flows, dt, substeps, settings.candidates)
     planner = CEMPlanner(settings, np.full(len(insts), boat == "twin"), blocks("planner", "ceiling"))
     noise, error = blocks("ladder-response", rung), blocks("ladder-response-error", rung)
     rows = []
@@ -232,7 +222,7 @@ def _plan_rung_task(cfg: dict, rung: str, boat: str, task: str):
             return
         cand = response_candidates(mean, settings, boat == "twin", noise)
         truth.observe(state)
-        terms = response_terms(predictor.predict(cand, error), truth.predict(cand), cand, tracker.goals,
+        terms = response_terms(predictor.predict(cand, error), truth(cand), cand, tracker.goals,
                                tracker.idx, tracker.n_goals, settings, horizons)
         rows.extend(_response_rows(rung, boat, task, fam, num, t, ~tracker.done, horizons, terms))
 
@@ -297,7 +287,7 @@ def replay_response(cfg: dict, method: str, boat: str, model_file, cells, respon
             E, T = actions.shape[:2]
             tracker = Tracker(insts)
             dyn = Dynamics([boat] * E, params, flows, dt, substeps)
-            truth = DegradedPredictor(boat, params, flows, dt, substeps, settings.candidates, "none", [], [])
+            truth = OraclePredictor([boat] * E, params, flows, dt, substeps, settings.candidates)
             blocks = [(rng_for(cfg["seed"], "ladder-response", method, boat, task, f), n)
                       for f in cfg["plan"]["flows"]]
             pred = ModelPredictor(model, [boat] * E, made["image_size"], hull_scale=made["hull_scale"])
@@ -313,7 +303,7 @@ def replay_response(cfg: dict, method: str, boat: str, model_file, cells, respon
                     base[:, :k] = actions[:, t:t + k]
                     cand = response_candidates(base, settings, boat == "twin", blocks)
                     truth.observe(true)
-                    terms = response_terms(pred(cand), truth.predict(cand), cand, tracker.goals, tracker.idx,
+                    terms = response_terms(pred(cand), truth(cand), cand, tracker.goals, tracker.idx,
                                            tracker.n_goals, settings, horizons)
                     rows += _response_rows(method, boat, task, fam, num, t, live, horizons, terms)
                 a = np.where(live[:, None], actions[:, t], 0.0)
