@@ -17,6 +17,15 @@ def profile_option(ap) -> None:
                     help="a profile merged over config/config.yaml (repeatable, merged in order)")
 
 
+def planning_options(ap, work_help: str) -> None:
+    """The options of a driver that plans validation episodes: ``--profile``, ``--work`` (its folder),
+    ``--threads`` (torch's, 1 as the workflow's cells) and ``--episodes`` (per cell)."""
+    profile_option(ap)
+    ap.add_argument("--work", required=True, help=work_help)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--episodes", type=int, default=1, help="validation planning episodes per cell")
+
+
 def load_profiles(profiles) -> dict:
     """``config/config.yaml`` with ``profiles`` merged over it, validated (``flowmo.config.load``)."""
     return load([DEFAULT_CONFIG_PATH, *profiles])

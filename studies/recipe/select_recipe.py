@@ -38,7 +38,7 @@ from flowmo.io import write_csv
 from flowmo.names import BOATS, MODELS, VALIDATION
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
-from studies.common import load_profiles, profile_option, read_rows
+from studies.common import load_profiles, planning_options, read_rows
 
 NAME = re.compile(r"^(?P<model>[a-z0-9]+)-b(?P<batch>\d+)-s(?P<steps>\d+)$")
 PREDICT_COLUMNS = ("model", "batch", "steps", "pos1", "pos20", "pos20_lo", "pos20_hi", "pos60", "heading1",
@@ -208,10 +208,7 @@ def replanning(work: Path, recipe: tuple[int, int], every: tuple[int, int], defa
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    profile_option(ap)
-    ap.add_argument("--work", required=True, help="folder of the validation split and the scores")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--episodes", type=int, default=1, help="validation planning episodes per cell")
+    planning_options(ap, "folder of the validation split and the scores")
     ap.add_argument("--baseline-batch", type=int, default=32)
     ap.add_argument("--baseline-steps", type=int, default=1600)
     ap.add_argument("--replan-every", type=int, action="append", help="plan: the interval (default: the "
