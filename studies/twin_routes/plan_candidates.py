@@ -58,6 +58,7 @@ CANDIDATES = {
 }
 COLUMNS = ("candidate", "method", "boat", "task", "flow", "episode", "success", "final_distance", "seconds")
 ROUTES = ("square", "zigzag")
+CEILING_TIMED = ("boat", "task", "flow")  # the ceiling is timed per cell, a learned method per (boat, task)
 
 
 def planner_config(cfg: dict, candidate: str) -> dict:
@@ -119,7 +120,8 @@ def ceiling(cfg: dict, work: Path, candidate: str, episodes: int) -> None:
 
 
 def _summary(rows) -> str:
-    return ", ".join(f"{b} {sum(int(r[6]) for r in rows if r[2] == b)}/{sum(1 for r in rows if r[2] == b)}"
+    boat, success = COLUMNS.index("boat"), COLUMNS.index("success")
+    return ", ".join(f"{b} {sum(r[success] for r in rows if r[boat] == b)}/{sum(r[boat] == b for r in rows)}"
                      for b in BOATS)
 
 
@@ -132,14 +134,10 @@ def _success(rows, boat, task=None) -> np.ndarray:
     return np.array([int(r["success"]) for r in rows if r["boat"] == boat and (task is None or r["task"] in task)])
 
 
-def _seconds(rows) -> float:
-    """The (boat, task) batches' seconds, each counted once."""
-    return sum({(r["boat"], r["task"]): float(r["seconds"]) for r in rows}.values())
-
-
-def _seconds_each(rows) -> float:
-    """A ceiling file's seconds: one per (boat, task, flow) cell."""
-    return sum({(r["boat"], r["task"], r["flow"]): float(r["seconds"]) for r in rows}.values())
+def _seconds(rows, timed=("boat", "task")) -> float:
+    """A file's seconds, each timed unit counted once: a learned method's (boat, task) batches, or the
+    ceiling's (boat, task, flow) cells (``timed``)."""
+    return sum({tuple(r[k] for k in timed): float(r["seconds"]) for r in rows}.values())
 
 
 def _rate(k, n) -> str:
@@ -209,7 +207,8 @@ def report(cfg: dict, work: Path, jobs: Path) -> str:
         ceil_s = "not run" if ceil is None else " / ".join(
             f"{_success(ceil, b).sum()}/{len(_success(ceil, b))}" for b in BOATS)
         secs = sum(_seconds(runs[m]) for m in MODELS)
-        ceil_ratio = 1.0 if ceil is None or base_ceil is None else _seconds_each(ceil) / _seconds_each(base_ceil)
+        ceil_ratio = 1.0 if ceil is None or base_ceil is None else \
+            _seconds(ceil, CEILING_TIMED) / _seconds(base_ceil, CEILING_TIMED)
         minutes = projected(jobs, secs / base_s, ceil_ratio)
         # within the allowance on 2 cores; the default already beyond it, a candidate that adds no time (5 %)
         fits = minutes / 2 <= ALLOWANCE_MIN or minutes <= 1.05 * base_min
