@@ -82,6 +82,16 @@ data:
     passive_drift: 0.15
     goal_seeking: 0.25
     waypoint_following: 0.2
+  random_action:                 # the random-action mode's commands (the paper names the mode, not its law)
+    spectrum: piecewise          # piecewise: held commands uniform in [-1, 1]; coloured: blocks of coloured noise
+    hold: [4, 20]                # piecewise: each command held 1/p steps on average, p per step, hold per episode
+    block: 45                    # coloured: steps per block, each a mean uniform in [-1, 1] plus coloured noise
+    spread: 0.6                  # coloured: the noise's standard deviation per step
+    beta: 2.0                    # coloured: its power spectrum 1/f^beta along the block (the planner's law at
+                                 # block 45, spread 0.6, beta 2: its horizon, init_std and noise_beta; PROTOCOL 25)
+  pilot:                         # the closed-loop modes' pilot
+    noise: [0.05, 0.3]           # the scale of its Ornstein-Uhlenbeck command noise, uniform per episode
+    theta: 0.15                  # the noise's mean reversion per step
   initial:                       # initial state, each uniform in its range
     margin: 1.5                  # initial position in [margin, 10 - margin]^2 [m]
     surge: [-0.1, 0.6]           # u [m/s]

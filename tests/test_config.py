@@ -46,6 +46,9 @@ def _mutate(cfg, path, value=None, delete=False):
         (["sim", "boats", "triangle", "tau"], [0.1], False, "config key sim.boats.triangle.tau"),
         (["sim", "flows", "speed"], [0.5, 0.1], False, "sim.flows.speed: range \\[0.5, 0.1\\] has low > high"),
         (["data", "boats"], {"twin": 0, "triangle": 0}, False, "data.boats: proportions must have a positive sum"),
+        (["data", "random_action", "hold"], [20, 4], False, "random_action.hold: range \\[20, 4\\] has low > high"),
+        (["data", "random_action", "spectrum"], "pink", False, "config key data.random_action.spectrum: 'pink'"),
+        (["data", "pilot", "noise"], [0.3, 0.05], False, "data.pilot.noise: range \\[0.3, 0.05\\] has low > high"),
     ],
 )
 def test_bad_config_is_refused_naming_the_key(cfg, path, value, delete, message):

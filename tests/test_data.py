@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import profile
 
+from flowmo import config
 from flowmo.data import DatasetError, build_episodes, generate_dataset, load_dataset
 from flowmo.sim import BOATS, FLOW_FAMILIES, rollout
 from flowmo.sim.episodes import MODES, sample_episode, simulate
@@ -86,6 +87,60 @@ def test_mode_proportions_follow_the_config(small_cfg):
     assert np.all(cols["boat"] == BOATS.index("triangle"))
     coast = np.all(cols["actions"] == 0.0, axis=-1).mean()
     assert 0.2 < coast < 0.9, "pushes alternate with coasts"
+
+
+def _random_action_specs(small_cfg, n=40, steps=None, **random_action):
+    data = json.loads(json.dumps(small_cfg["data"]))
+    data["steps"] = steps or data["steps"]
+    data["modes"] = {m: float(m == "random_action") for m in MODES}
+    data["random_action"].update(random_action)
+    return [sample_episode(small_cfg["seed"], "train", i, small_cfg["sim"], data) for i in range(n)]
+
+
+@pytest.mark.parametrize("hold", [3.0, 15.0])
+def test_the_random_action_hold_is_the_mean_run_of_a_command(small_cfg, hold):
+    runs = []
+    for spec in _random_action_specs(small_cfg, steps=1500, hold=[hold, hold]):
+        a = spec.open_actions[:, 0]
+        change = np.flatnonzero(np.diff(a) != 0)
+        runs += np.diff(change).tolist()  # complete runs only: between two changes
+    assert len(runs) > 2000
+    assert abs(np.mean(runs) / hold - 1) < 0.15, f"held {np.mean(runs):.2f} steps on average, not {hold}"
+
+
+def test_coloured_random_actions_are_blocks_of_the_planners_kind(small_cfg):
+    cfg = config.default_config()
+    ra, planner = cfg["data"]["random_action"], cfg["plan"]["planner"]
+    drawn_as = (planner["horizon"], planner["init_std"], planner["noise_beta"])
+    assert (ra["block"], ra["spread"], ra["beta"]) == drawn_as, "the default's coloured commands are drawn as the " \
+        "default planner samples its candidates"
+    flat = _random_action_specs(small_cfg, 12, spectrum="coloured", block=30, spread=0.0)
+    T = flat[0].open_actions.shape[0]
+    for spec in flat:  # no noise: one mean per block, changing exactly at the block's edges
+        a = spec.open_actions
+        assert np.all(np.abs(a) <= 1.0) and (spec.boat != "twin" or np.all(a[:, 2] == 0))
+        changes = np.flatnonzero(np.any(np.diff(a[:, :2], axis=0) != 0, axis=1)) + 1
+        assert changes.tolist() == list(range(30, T, 30))
+    lag1 = {}
+    for beta in (0.0, 2.0):
+        a = np.stack([s.open_actions[:270, 0] for s in _random_action_specs(
+            small_cfg, 12, steps=270, spectrum="coloured", block=45, spread=0.2, beta=beta)])
+        d = a.reshape(-1, 45)
+        d = d - d.mean(axis=1, keepdims=True)  # each block's noise about its mean
+        lag1[beta] = np.corrcoef(d[:, :-1].ravel(), d[:, 1:].ravel())[0, 1]
+    assert lag1[0.0] < 0.1 and lag1[2.0] > 0.8, f"white noise is rough, 1/f^2 noise smooth: {lag1}"
+
+
+def test_the_pilots_noise_scale_follows_the_config(small_cfg):
+    data = json.loads(json.dumps(small_cfg["data"]))
+    data["modes"] = {m: float(m == "goal_seeking") for m in MODES}
+    data["pilot"]["noise"] = [0.125, 0.125]
+    specs = [sample_episode(small_cfg["seed"], "train", i, small_cfg["sim"], data) for i in range(6)]
+    assert all(s.pilot[2] == 0.125 for s in specs)
+    data["pilot"]["theta"] = 1.0  # no memory: white noise of variance 2 / (2 - theta) = 2
+    x = np.concatenate([sample_episode(small_cfg["seed"], "train", i, small_cfg["sim"], data).noise[:, 0]
+                        for i in range(6)])
+    assert abs(np.corrcoef(x[:-1], x[1:])[0, 1]) < 0.1 and abs(x.std() / np.sqrt(2) - 1) < 0.1
 
 
 def test_splits_share_no_episode(datasets):

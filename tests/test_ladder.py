@@ -15,10 +15,10 @@ from flowmo.plan.ladder import (
     RESPONSE_COLUMNS,
     DegradedPredictor,
     LadderError,
-    _response_stats,
     describe,
     response_candidates,
     response_horizons,
+    response_stats,
     response_terms,
     run_rung,
     rung_error,
@@ -135,7 +135,7 @@ def test_the_summary_takes_its_ratios_of_the_sums_and_refuses_what_is_missing(tm
     values = [(0, 0, 1.0, 2.0, 0.5, 0.5), (0, 5, 3.0, 2.0, 1.5, 1.0), (1, 0, 0.0, 4.0, 4.0, -0.5)]
     rows = [{c: str(v) for c, v in zip(RESPONSE_COLUMNS, ["x", "twin", "reach", "none", e, t, 5, xd, dd, ee, r])}
             for e, t, xd, dd, ee, r in values]
-    got = _response_stats(rows, (5,), 9, 200, 0, ("test",))[5]
+    got = response_stats(rows, (5,), 9, 200, 0, ("test",))[5]
     assert got["gain"][0] == pytest.approx(4.0 / 8.0) and got["explained"][0] == pytest.approx(1 - 6.0 / 8.0)
     assert got["rank"][0] == pytest.approx(1.0 / 3.0) and got["spread"] == pytest.approx(np.sqrt(8.0 / (3 * 8)))
     assert got["gain"][1] <= got["gain"][0] <= got["gain"][2]

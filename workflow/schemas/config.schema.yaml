@@ -143,7 +143,7 @@ properties:
   data:
     type: object
     additionalProperties: false
-    required: [train_episodes, test_episodes, steps, boats, flow_families, modes, initial]
+    required: [train_episodes, test_episodes, steps, boats, flow_families, modes, random_action, pilot, initial]
     properties:
       train_episodes: {type: integer, minimum: 1, description: "training episodes"}
       test_episodes: {type: integer, minimum: 1, description: "held-out test episodes"}
@@ -184,6 +184,32 @@ properties:
           passive_drift: {$ref: "#/$defs/weight"}
           goal_seeking: {$ref: "#/$defs/weight"}
           waypoint_following: {$ref: "#/$defs/weight"}
+      random_action:
+        description: the random-action mode's commands
+        type: object
+        additionalProperties: false
+        required: [spectrum, hold, block, spread, beta]
+        properties:
+          spectrum:
+            description: "piecewise (held commands uniform in [-1, 1]) or coloured (blocks of coloured noise)"
+            enum: [piecewise, coloured]
+          hold:
+            description: "piecewise: steps a command is held on average, uniform per episode in [low, high]"
+            type: array
+            items: {type: number, minimum: 1}
+            minItems: 2
+            maxItems: 2
+          block: {type: integer, minimum: 1, description: "coloured: steps per block"}
+          spread: {type: number, minimum: 0, description: "coloured: the noise's standard deviation per step"}
+          beta: {type: number, minimum: 0, description: "coloured: the noise's power spectrum exponent"}
+      pilot:
+        description: the closed-loop modes' pilot
+        type: object
+        additionalProperties: false
+        required: [noise, theta]
+        properties:
+          noise: {$ref: "#/$defs/range"}
+          theta: {type: number, exclusiveMinimum: 0, maximum: 1, description: "OU mean reversion per step"}
       initial:
         type: object
         additionalProperties: false

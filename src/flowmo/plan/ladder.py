@@ -325,7 +325,7 @@ def _read(path, columns) -> list[dict]:
     return rows
 
 
-def _response_stats(rows: list[dict], horizons, candidates: int, n_boot: int, seed: int, name) -> dict:
+def response_stats(rows: list[dict], horizons, candidates: int, n_boot: int, seed: int, name) -> dict:
     """{h: (decisions, gain, explained, rank, spread) with (lo, hi) intervals} of one entry's response rows."""
     from flowmo.stats import episode_resamples, percentile_interval
 
@@ -407,13 +407,13 @@ def summarize_ladder(*paths, plan_summary, ceiling_summary, table, cfg: dict, lo
             if (rung, boat) not in episodes:
                 raise LadderError(f"no episodes of the ladder's rung {rung} for the {boat}")
             emit(rung, boat, describe(lad, rung), *_success(episodes[(rung, boat)]),
-                 _response_stats(responses.get((rung, boat), []), horizons, K, n_boot, seed, ("ladder", rung, boat)))
+                 response_stats(responses.get((rung, boat), []), horizons, K, n_boot, seed, ("ladder", rung, boat)))
         for m in MODELS:
             if (m, boat) in responses:
                 if (m, boat) not in grid:
                     raise LadderError(f"{plan_summary}: no {m} {boat} row, whose response the ladder has")
                 emit(m, boat, "the learned world model", *grid[(m, boat)],
-                     _response_stats(responses[(m, boat)], horizons, K, n_boot, seed, ("ladder", m, boat)))
+                     response_stats(responses[(m, boat)], horizons, K, n_boot, seed, ("ladder", m, boat)))
     text = write_csv(table, LADDER_COLUMNS, out)
     log(f"ladder: {len(out)} rows into {table}")
     return text

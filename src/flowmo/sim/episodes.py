@@ -9,8 +9,13 @@ splits share no episode, flow instance or parameter draw.
 Modes (``MODES``):
 
 * ``random_action``: piecewise-constant commands, uniform in [-1, 1], each held
-  until a change that happens with probability ``1/hold`` per step
-  (hold uniform in [4, 20] steps per episode).
+  until a change that happens with probability ``1/hold`` per step (hold
+  uniform in ``data.random_action.hold``, [4, 20] steps, per episode); or,
+  with ``data.random_action.spectrum: coloured``, blocks of ``block`` steps,
+  each a mean uniform in [-1, 1] plus coloured noise (power spectrum
+  1/f^beta along the block) of standard deviation ``spread``, clipped: at
+  the default's block 45, spread 0.6 and beta 2, commands drawn as the
+  planner samples its candidates.
 * ``push_and_coast``: alternating pushes (8-30 steps of one random command,
   mostly forward) and coasts (15-60 steps of zero command): momentum and drift.
 * ``passive_drift``: zero command throughout; the boat keeps its initial
@@ -22,7 +27,7 @@ Modes (``MODES``):
 
 The closed-loop pilot (``pilot_actions``) is a simple heading-and-speed law
 with per-episode speed and gain, plus Ornstein-Uhlenbeck command noise of a
-per-episode scale, so closed-loop episodes differ in style.  For the twin
+per-episode scale (``data.pilot``), so closed-loop episodes differ in style.  For the twin
 boat action[2] is always 0.
 """
 
@@ -35,6 +40,7 @@ import numpy as np
 from flowmo.seeding import int_seed_for, rng_for
 from flowmo.sim.dynamics import STATE_DIM, WORKSPACE, Dynamics
 from flowmo.sim.flows import FLOW_FAMILIES, Flow, make_flow
+from flowmo.sim.noise import coloured_noise
 from flowmo.sim.vehicles import BOATS, MORPHOLOGIES, VehicleParams, sample_vehicle
 
 MODES = ("random_action", "push_and_coast", "passive_drift", "goal_seeking", "waypoint_following")
@@ -74,6 +80,15 @@ def _piecewise_constant(rng, T, p_change, low, high):
     return values[seg]
 
 
+def _coloured_commands(rng, T, block: int, spread: float, beta: float):
+    """(T, 3) commands in blocks of ``block`` steps, each a mean uniform in [-1, 1] plus coloured noise
+    (``flowmo.sim.noise.coloured_noise``, exponent ``beta``) of standard deviation ``spread``, clipped."""
+    blocks = -(-T // block)
+    mean = rng.uniform(-1.0, 1.0, (blocks, 1, 3))
+    noise = coloured_noise(rng, (blocks, block, 3), beta)
+    return np.clip(mean + spread * noise, -1.0, 1.0).reshape(-1, 3)[:T]
+
+
 def _push_and_coast(rng, T, boat):
     lengths = np.empty(2 * (T // 25 + 2), dtype=np.int64)
     lengths[0::2] = rng.integers(8, 31, lengths.size // 2)  # pushes
@@ -101,8 +116,9 @@ def _route(rng):
     return np.clip(pts[np.arange(N_GOALS) % k], GOAL_MARGIN, WORKSPACE - GOAL_MARGIN)
 
 
-def _ou_noise(rng, T, theta=0.15):
-    """Unit-variance Ornstein-Uhlenbeck noise (T, 3): x_t = (1 - theta) x_{t-1} + sqrt(2 theta) e_t."""
+def _ou_noise(rng, T, theta):
+    """Ornstein-Uhlenbeck noise (T, 3): x_t = (1 - theta) x_{t-1} + sqrt(2 theta) e_t, of stationary variance
+    2 / (2 - theta) (1.08 at the default's 0.15), starting from 0."""
     from scipy.signal import lfilter  # scipy.signal takes 1 s to import; only dataset generation needs it
 
     return lfilter([np.sqrt(2 * theta)], [1.0, -(1.0 - theta)], rng.standard_normal((T, 3)), axis=0)
@@ -128,8 +144,11 @@ def sample_episode(seed: int, split: str, index: int, sim_cfg: dict, data_cfg: d
     goals = np.zeros((N_GOALS, 2))
     pilot = np.zeros(3)
     noise = np.zeros((T, 3))
-    if mode == "random_action":
-        open_actions = _piecewise_constant(rng, T, 1.0 / rng.uniform(4, 20), -1.0, 1.0)
+    ra = data_cfg["random_action"]
+    if mode == "random_action" and ra["spectrum"] == "coloured":
+        open_actions = _coloured_commands(rng, T, int(ra["block"]), float(ra["spread"]), float(ra["beta"]))
+    elif mode == "random_action":
+        open_actions = _piecewise_constant(rng, T, 1.0 / rng.uniform(*ra["hold"]), -1.0, 1.0)
     elif mode == "push_and_coast":
         open_actions = _push_and_coast(rng, T, boat)
     elif mode in CLOSED_LOOP:
@@ -137,8 +156,8 @@ def sample_episode(seed: int, split: str, index: int, sim_cfg: dict, data_cfg: d
             goals = rng.uniform(GOAL_MARGIN, WORKSPACE - GOAL_MARGIN, (N_GOALS, 2))
         else:
             goals = _route(rng)
-        pilot = np.array([rng.uniform(0.5, 1.0), rng.uniform(1.0, 3.0), rng.uniform(0.05, 0.3)])
-        noise = _ou_noise(rng, T)
+        pilot = np.array([rng.uniform(0.5, 1.0), rng.uniform(1.0, 3.0), rng.uniform(*data_cfg["pilot"]["noise"])])
+        noise = _ou_noise(rng, T, float(data_cfg["pilot"]["theta"]))
     open_actions = np.clip(open_actions, -1.0, 1.0)
     if boat == "twin":
         open_actions[:, 2] = 0.0
