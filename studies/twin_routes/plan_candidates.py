@@ -18,7 +18,8 @@ the profile's own. Three steps, each writing under ``--work`` or reading what th
 
 The models are those a planner candidate leaves untouched, so the rule's first condition (no model's held-out
 pos@20 worse beyond its interval) holds by construction and the models' differential response (the ladder's)
-is unchanged; a data candidate would retrain them.
+is unchanged. A data candidate retrains them (``data_candidates.py``), and is planned here with ``--models``
+and ``--candidate base``.
 
     W=/tmp/routes; S=studies/twin_routes/plan_candidates.py
     for c in base replan3 replan2 wide replan2_lean; do for m in flowmo lewm rssm tdmpc2; do echo "$c $m"; done; done |
