@@ -62,10 +62,15 @@ def candidate_profile(candidate: str) -> Path:
     return path
 
 
-def model_file(work: Path, candidate: str, method: str) -> Path:
+def snapshot(cfg: dict, method: str) -> str:
+    """The name ``train_recipes.py`` gives a model trained at the profile's recipe, without its suffix."""
+    return f"{method}-b{cfg['train']['batch']}-s{cfg['train']['steps']}"
+
+
+def model_file(cfg: dict, work: Path, candidate: str, method: str) -> Path:
     if candidate == BASELINE:
         return ROOT / "reference" / "default" / "models" / f"{method}.pt"
-    return work / candidate / "models" / f"{method}-b32-s4000.pt"
+    return work / candidate / "models" / f"{snapshot(cfg, method)}.pt"
 
 
 def data(profiles, work: Path, candidate: str) -> None:
@@ -87,7 +92,8 @@ def response(cfg: dict, work: Path, candidate: str, method: str, cells: Path) ->
     with tempfile.TemporaryDirectory(prefix="data_candidates-") as tmp:
         for boat in BOATS:
             out = Path(tmp) / f"{boat}.csv"
-            replay_response(cfg, method, boat, model_file(work, candidate, method), cells / method / boat, out)
+            replay_response(cfg, method, boat, model_file(cfg, work, candidate, method), cells / method / boat,
+                            out)
             rows += [[r[c] for c in RESPONSE_COLUMNS] for r in read_rows(out, RESPONSE_COLUMNS)]
     (work / candidate).mkdir(parents=True, exist_ok=True)
     write_csv(work / candidate / f"response-{method}.csv", RESPONSE_COLUMNS, rows)
@@ -165,8 +171,7 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
             lines.append(f"| {m} ({who}) | {float(r['pos1']):.3f} | {float(r['pos20']):.3f} "
                          f"[{float(r['pos20_lo']):.3f}, {float(r['pos20_hi']):.3f}] | {float(r['pos60']):.3f} | "
                          f"{float(r['heading1']):.3f} |" + (" | |" if who == BASELINE else ""))
-        a = np.load(work / candidate / "select" / f"pos20-{m}-b32-s4000.npz")
-        b = np.load(work / BASELINE / "select" / f"pos20-{m}-b32-s4000.npz")
+        a, b = (np.load(work / who / "select" / f"pos20-{snapshot(cfg, m)}.npz") for who in (candidate, BASELINE))
         if not np.array_equal(a["episode"], b["episode"]):
             raise SystemExit(f"{m}: the candidate's and the baseline's held-out windows differ")
         d = paired_difference(a["pos20"], b["pos20"], a["episode"], n_boot, seed, ("data-candidate", m))
