@@ -11,11 +11,12 @@ the others wrote there:
   .replay_response``) on the grid's own states: the learned cells' trajectories under ``--cells`` (a default
   run's ``results/plan``, whose cells the reference's models planned), the same states for the baseline and
   every candidate, both boats: ``response-M.csv``.
-- ``report --candidate C``: the rule's two conditions against the baseline and the response, printed and
-  written to ``report-C.md``. It reads the held-out errors (``studies/recipe/select_recipe.py predict``, its
-  ``predict.csv`` and per-window ``pos20-*.npz`` under ``<candidate>/select``) and the validation planning
-  (``studies/twin_routes/plan_candidates.py plan --candidate base``, ``plan-base-M.csv``: the baseline's
-  under ``--base-plans``, the candidate's under ``--work/C``).
+- ``report --candidate C``: the rule's two conditions against the baseline and the response (with the paired
+  change of the explained share over the same decisions), printed and written to ``report-C.md``. It reads
+  the held-out errors (``studies/recipe/select_recipe.py predict``, its ``predict.csv`` and per-window
+  ``pos20-*.npz`` under ``<candidate>/select``) and the validation planning (``studies/twin_routes/
+  plan_candidates.py plan --candidate base``, ``plan-base-M.csv``: the baseline's under ``--base-plans``, the
+  candidate's under ``--work/C``).
 
     W=/tmp/cand; C=planner_commands; D=studies/twin_routes/data_candidates.py
     .venv/bin/python $D --work $W data --candidate $C
@@ -149,9 +150,32 @@ def _responses(cfg: dict, work: Path, candidate: str) -> dict:
             continue
         rows = read_rows(path, RESPONSE_COLUMNS)
         for b in BOATS:
-            out[(m, b)] = response_stats([r for r in rows if r["boat"] == b], horizons, K, n_boot, seed,
-                                         ("ladder", m, b))
+            mine = [r for r in rows if r["boat"] == b]
+            out[(m, b)] = (response_stats(mine, horizons, K, n_boot, seed, ("ladder", m, b)), mine)
     return out
+
+
+def paired_explained(ref: list[dict], cand: list[dict], h: int, n_boot: int, seed: int, name) -> tuple | None:
+    """(change, lo, hi) of the explained share at ``h``, candidate minus reference, over the same decisions
+    (task, flow, episode, step), 95 % bootstrap over their episodes; None where the decisions differ."""
+    from flowmo.stats import episode_resamples, percentile_interval
+
+    def at(rows):
+        return {(r["task"], r["flow"], r["episode"], r["t"]): r for r in rows if int(r["h"]) == h}
+
+    a, b = at(ref), at(cand)
+    if a.keys() != b.keys():
+        return None
+    keys = sorted(a)
+    cols = np.array([[float(x[k][c]) for x in (a, b) for c in ("ee", "dd")] for k in keys])
+    draws, inv = episode_resamples([f"{k[0]}/{k[1]}/{k[2]}" for k in keys], n_boot, seed, name)
+    per = np.zeros((draws.shape[1], 4))
+    np.add.at(per, inv, cols)
+
+    def change(sums):
+        return sums[..., 0] / sums[..., 1] - sums[..., 2] / sums[..., 3]  # (1 - ee_c/dd_c) - (1 - ee_r/dd_r)
+
+    return (float(change(per.sum(axis=0))), *percentile_interval(change(draws @ per)))
 
 
 def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
@@ -206,16 +230,19 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
                      f"| {p:.3f} | {_success(base[m], 'triangle').sum()} | {_success(runs[m], 'triangle').sum()} |")
     resp_ref, resp_cand = _responses(cfg, work, BASELINE), _responses(cfg, work, candidate)
     lines += ["", "## 3. The differential response on the grid's own states (the reference's learned cells)", "",
-              "| model | boat | h | gain: reference / candidate | explained share | rank correlation |",
-              "|---" * 6 + "|"]
+              "| model | boat | h | gain: reference / candidate | explained share | explained share change "
+              "[95 %, paired] | rank correlation |", "|---" * 7 + "|"]
     for m in MODELS:
         for b in BOATS:
             if (m, b) not in resp_ref or (m, b) not in resp_cand:
                 continue
-            for h, s in resp_ref[(m, b)].items():
-                c = resp_cand[(m, b)][h]
+            (ref_stats, ref_rows), (cand_stats, cand_rows) = resp_ref[(m, b)], resp_cand[(m, b)]
+            for h, s in ref_stats.items():
+                c = cand_stats[h]
                 cells = [" / ".join(f"{x[k][0]:.2f} [{x[k][1]:.2f}, {x[k][2]:.2f}]" for x in (s, c))
                          for k in ("gain", "explained", "rank")]
+                d = paired_explained(ref_rows, cand_rows, h, n_boot, seed, ("data-candidate-response", m, b, h))
+                cells.insert(2, "decisions differ" if d is None else f"{d[0]:+.2f} [{d[1]:+.2f}, {d[2]:+.2f}]")
                 lines.append(f"| {m} | {b} | {h} | " + " | ".join(cells) + " |")
     up = tests["twin"]["p"] < 0.05 and tests["twin"]["a_only"] > tests["twin"]["b_only"]
     down = tests["triangle"]["p"] < 0.05 and tests["triangle"]["b_only"] > tests["triangle"]["a_only"]
