@@ -128,14 +128,12 @@ def _walk_ranges(node, path):
 
 def _check_semantics(cfg: dict) -> None:
     """What JSON schema cannot say: every registered model has its architecture section and no other model
-    does, ranges (the simulator's, the random-action hold and the pilot's noise) are ordered, proportions
+    does, ranges (the simulator's and the data's) are ordered, proportions
     have a positive sum, the checkpoint interval is a multiple of the logging interval, the training seeds
     hold seed 0, and every method's planner is consistent."""
     from flowmo.stages import planner_for
 
-    data_ranges = [(["data", "random_action", "hold"], cfg["data"]["random_action"]["hold"]),
-                   (["data", "pilot", "noise"], cfg["data"]["pilot"]["noise"])]
-    for path, (lo, hi) in [*_walk_ranges(cfg["sim"], ["sim"]), *data_ranges]:
+    for path, (lo, hi) in [*_walk_ranges(cfg["sim"], ["sim"]), *_walk_ranges(cfg["data"], ["data"])]:
         if lo > hi:
             raise ConfigError(f"config key {_key(path)}: range [{lo}, {hi}] has low > high")
     _check_ood(cfg)

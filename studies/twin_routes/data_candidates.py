@@ -46,13 +46,12 @@ from flowmo.names import BOATS, MODELS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout: the studies' shared helper
 from studies.common import load_profiles, profile_option, read_rows
+from studies.twin_routes.plan_candidates import ROUTES, rate_text, read, successes
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 BASELINE = "reference"  # the reference's own models, trained on the default's data
 PREDICT_COLUMNS = ("model", "pos1", "pos20", "pos20_lo", "pos20_hi", "pos60", "heading1")
-PLAN_COLUMNS = ("method", "boat", "task", "flow", "episode", "success", "seconds")
-ROUTES = ("square", "zigzag")
 
 
 def candidate_profile(candidate: str) -> Path:
@@ -101,22 +100,11 @@ def response(cfg: dict, work: Path, candidate: str, method: str, cells: Path) ->
 
 
 def _plans(folder: Path, method: str) -> list[dict]:
-    path = folder / f"plan-base-{method}.csv"
-    if not path.exists():
-        raise SystemExit(f"{path}: missing (plan_candidates.py plan --candidate base --method {method})")
-    rows = read_rows(path, PLAN_COLUMNS)
+    rows = read(folder, "base", method)
+    if rows is None:
+        raise SystemExit(f"{folder}: no plan-base-{method}.csv (plan_candidates.py plan --candidate base --method "
+                         f"{method})")
     return sorted(rows, key=lambda r: (r["boat"], r["task"], r["flow"], int(r["episode"])))
-
-
-def _success(rows, boat, tasks=None) -> np.ndarray:
-    return np.array([int(r["success"]) for r in rows if r["boat"] == boat and (tasks is None or r["task"] in tasks)])
-
-
-def _rate(k, n) -> str:
-    from flowmo.stats import wilson
-
-    lo, hi = wilson(k, n)
-    return f"{k}/{n} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
 
 
 def _predict(work: Path, candidate: str) -> dict:
@@ -212,22 +200,22 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
             raise SystemExit(f"{m}: the candidate's validation episodes are not the baseline's")
     tests = {}
     for b in BOATS:
-        x = np.concatenate([_success(runs[m], b) for m in MODELS])
-        y = np.concatenate([_success(base[m], b) for m in MODELS])
+        x = np.concatenate([successes(runs[m], b) for m in MODELS])
+        y = np.concatenate([successes(base[m], b) for m in MODELS])
         tests[b] = t = mcnemar(x, y)
         routes = "" if b != "twin" else " -> ".join(
-            str(np.concatenate([_success(v[m], b, ROUTES) for m in MODELS]).sum()) for v in (base, runs))
-        lines.append(f"| {b} | {_rate(y.sum(), len(y))} | {_rate(x.sum(), len(x))} | {t['a_only']} / "
+            str(np.concatenate([successes(v[m], b, ROUTES) for m in MODELS]).sum()) for v in (base, runs))
+        lines.append(f"| {b} | {rate_text(y.sum(), len(y))} | {rate_text(x.sum(), len(x))} | {t['a_only']} / "
                      f"{t['b_only']} | {t['p']:.3f} | {routes} |")
     tasks = cfg["plan"]["tasks"]
     lines += ["", "Per method, twin (of 40: " + ", ".join(tasks) + "), McNemar p; triangle (of 40):", "",
               "| method | reference twin | candidate twin | p | reference triangle | candidate triangle |",
               "|---" * 6 + "|"]
     for m in MODELS:
-        per = [" (" + ", ".join(str(_success(v[m], "twin", (t_,)).sum()) for t_ in tasks) + ")" for v in (base, runs)]
-        p = mcnemar(_success(runs[m], "twin"), _success(base[m], "twin"))["p"]
-        lines.append(f"| {m} | {_success(base[m], 'twin').sum()}{per[0]} | {_success(runs[m], 'twin').sum()}{per[1]} "
-                     f"| {p:.3f} | {_success(base[m], 'triangle').sum()} | {_success(runs[m], 'triangle').sum()} |")
+        per = [" (" + ", ".join(str(successes(v[m], "twin", (t_,)).sum()) for t_ in tasks) + ")" for v in (base, runs)]
+        p = mcnemar(successes(runs[m], "twin"), successes(base[m], "twin"))["p"]
+        lines.append(f"| {m} | {successes(base[m], 'twin').sum()}{per[0]} | {successes(runs[m], 'twin').sum()}{per[1]} "
+                     f"| {p:.3f} | {successes(base[m], 'triangle').sum()} | {successes(runs[m], 'triangle').sum()} |")
     resp_ref, resp_cand = _responses(cfg, work, BASELINE), _responses(cfg, work, candidate)
     lines += ["", "## 3. The differential response on the grid's own states (the reference's learned cells)", "",
               "| model | boat | h | gain: reference / candidate | explained share | explained share change "

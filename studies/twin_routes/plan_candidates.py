@@ -131,7 +131,7 @@ def read(work: Path, candidate: str, method: str) -> list[dict] | None:
     return read_rows(path, COLUMNS) if path.exists() else None
 
 
-def _success(rows, boat, task=None) -> np.ndarray:
+def successes(rows, boat, task=None) -> np.ndarray:
     return np.array([int(r["success"]) for r in rows if r["boat"] == boat and (task is None or r["task"] in task)])
 
 
@@ -141,7 +141,8 @@ def _seconds(rows, timed=("boat", "task")) -> float:
     return sum({tuple(r[k] for k in timed): float(r["seconds"]) for r in rows}.values())
 
 
-def _rate(k, n) -> str:
+def rate_text(k, n) -> str:
+    """``k/n (p % [lo, hi])`` with the Wilson interval."""
     from flowmo.stats import wilson
 
     lo, hi = wilson(k, n)
@@ -200,13 +201,13 @@ def report(cfg: dict, work: Path, jobs: Path) -> str:
         runs = {m: read(work, c, m) for m in MODELS}
         if any(v is None for v in runs.values()):
             continue
-        pooled = {b: (np.concatenate([_success(runs[m], b) for m in MODELS]),
-                      np.concatenate([_success(base[m], b) for m in MODELS])) for b in BOATS}
+        pooled = {b: (np.concatenate([successes(runs[m], b) for m in MODELS]),
+                      np.concatenate([successes(base[m], b) for m in MODELS])) for b in BOATS}
         tests = {b: mcnemar(*pooled[b]) for b in BOATS}
-        routes = np.concatenate([_success(runs[m], "twin", ROUTES) for m in MODELS])
+        routes = np.concatenate([successes(runs[m], "twin", ROUTES) for m in MODELS])
         ceil = read(work, c, "ceiling")
         ceil_s = "not run" if ceil is None else " / ".join(
-            f"{_success(ceil, b).sum()}/{len(_success(ceil, b))}" for b in BOATS)
+            f"{successes(ceil, b).sum()}/{len(successes(ceil, b))}" for b in BOATS)
         secs = sum(_seconds(runs[m]) for m in MODELS)
         ceil_ratio = 1.0 if ceil is None or base_ceil is None else \
             _seconds(ceil, CEILING_TIMED) / _seconds(base_ceil, CEILING_TIMED)
@@ -217,14 +218,15 @@ def report(cfg: dict, work: Path, jobs: Path) -> str:
                        len(pooled["twin"][0]), cost(cfg, c))
         tw, tr = pooled["twin"][0], pooled["triangle"][0]
         lines.append(f"| {c} | {what} | {cost(cfg, c):.1f} | {secs:.0f} | {minutes:.0f} | "
-                     f"{_rate(tw.sum(), len(tw))} | {_mcnemar_text(tests['twin'])} | {routes.sum()}/{len(routes)} | "
-                     f"{_rate(tr.sum(), len(tr))} | {_mcnemar_text(tests['triangle'])} | {ceil_s} | {verdicts[c][0]} |")
+                     f"{rate_text(tw.sum(), len(tw))} | {_mcnemar_text(tests['twin'])} | "
+                     f"{routes.sum()}/{len(routes)} | {rate_text(tr.sum(), len(tr))} | "
+                     f"{_mcnemar_text(tests['triangle'])} | {ceil_s} | {verdicts[c][0]} |")
         for m in MODELS:
-            twin, twin_base = _success(runs[m], "twin"), _success(base[m], "twin")
-            tri = _success(runs[m], "triangle")
-            per_method.append(f"| {c} | {m} | " + " | ".join(str(_success(runs[m], "twin", (t,)).sum()) for t in tasks)
-                              + f" | {_rate(twin.sum(), len(twin))} | {mcnemar(twin, twin_base)['p']:.3f} | "
-                              f"{_rate(tri.sum(), len(tri))} |")
+            twin, twin_base = successes(runs[m], "twin"), successes(base[m], "twin")
+            tri = successes(runs[m], "triangle")
+            per_method.append(f"| {c} | {m} | " + " | ".join(str(successes(runs[m], "twin", (t,)).sum()) for t in tasks)
+                              + f" | {rate_text(twin.sum(), len(twin))} | {mcnemar(twin, twin_base)['p']:.3f} | "
+                              f"{rate_text(tri.sum(), len(tri))} |")
     text = "\n".join(lines + per_method + ["", _choice(verdicts)]) + "\n"
     (work / "report.md").write_text(text)
     return text
