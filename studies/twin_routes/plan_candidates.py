@@ -100,21 +100,16 @@ def plan(cfg: dict, work: Path, candidate: str, method: str, models: Path, episo
 
 
 def ceiling(cfg: dict, work: Path, candidate: str, episodes: int) -> None:
-    from flowmo.plan.cell import EPISODES, cell_episodes, planner_settings
-    from flowmo.plan.oracle import run_oracle_planned
-    from flowmo.seeding import rng_for
+    from flowmo.plan.cell import cell_episodes, plan_ceiling
 
     cfg = planner_config(cfg, candidate)
-    settings, replan_every = planner_settings(cfg["plan"]["planner"])
-    dt, substeps = float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"])
     rows, t_all = [], time.perf_counter()
     for boat in BOATS:
         for task in cfg["plan"]["tasks"]:
             for flow in cfg["plan"]["flows"]:
                 t0 = time.perf_counter()
-                inst, params, fl = cell_episodes(cfg, boat, task, flow, episodes, "validation")
-                rng = rng_for(cfg["seed"], EPISODES["validation"][1], "ceiling", boat, task, flow)
-                res = run_oracle_planned(boat, inst, params, fl, settings, replan_every, rng, dt, substeps)
+                drawn = cell_episodes(cfg, boat, task, flow, episodes, "validation")
+                res = plan_ceiling(cfg, boat, task, flow, drawn, "validation", log=lambda *a: None)
                 rows += _rows(candidate, "ceiling", boat, task, [flow], {flow: res}, time.perf_counter() - t0)
     write_csv(work / f"plan-{candidate}-ceiling.csv", COLUMNS, rows)
     print(f"{candidate}/ceiling: {_summary(rows)} ({time.perf_counter() - t_all:.0f} s)", flush=True)
