@@ -1,6 +1,8 @@
 """Training seeds (``train.seeds``): each model trained, evaluated and planned once per seed, as separate cached
 jobs, and the claims check's intervals over seeds, then episodes (``flowmo.stats.two_level``)."""
 
+import shutil
+
 import pytest
 import torch
 import yaml
@@ -32,10 +34,16 @@ def test_probe_model_keys_name_the_seed_and_refuse_what_is_not_one():
             seed_files(bad)
 
 
-def test_two_training_seeds_run_end_to_end_and_leave_seed_zero_as_the_one_seed_run(quick_workdir, tmp_path):
-    wd = tmp_path / "seeds"
-    wd.mkdir()
-    two = tmp_path / "two_seeds.yaml"
+def test_a_second_training_seed_runs_only_its_own_jobs_and_what_pools_the_seeds(quick_workdir, tmp_path_factory):
+    """A finished one-seed run (the quick profile's, copied with its files' times and Snakemake's records) given
+    a second training seed: seed 1's models are trained, evaluated and planned, what pools the seeds is remade,
+    and no job of seed 0 reruns (a seed added later costs only its own jobs), so its files keep their bytes and
+    their times."""
+    # beside the original, so the code's paths, which Snakemake records relative to the workdir, read the same
+    wd = tmp_path_factory.mktemp("seeds")
+    shutil.copytree(quick_workdir, wd, symlinks=True, dirs_exist_ok=True)  # copy2: each file's time kept
+    written = {k: (wd / k).stat().st_mtime_ns for k in outputs(wd)}
+    two = tmp_path_factory.mktemp("profile") / "two_seeds.yaml"
     two.write_text(yaml.safe_dump({"train": {"seeds": [0, 1]}}))
     snakemake(wd, "all", "--configfile", *QUICK_PROFILE, str(two))
     seed1 = wd / "results" / "seeds" / "1"
@@ -56,4 +64,6 @@ def test_two_training_seeds_run_end_to_end_and_leave_seed_zero_as_the_one_seed_r
     one, both = outputs(quick_workdir), outputs(wd)
     same = [k for k in one if not k.startswith(POOLED)]
     assert not [k for k in same if both.get(k) != one[k]], "seed 0's outputs changed with a second seed"
+    rerun = [k for k in same if (wd / k).stat().st_mtime_ns != written[k]]
+    assert not rerun, f"a second seed reran seed 0's jobs: {rerun[:5]}"
     assert [k for k in one if k.startswith(POOLED) and both.get(k) != one[k]], "nothing pooled the second seed"
