@@ -120,13 +120,8 @@ def local_profile(d):
         res["mem_mb"] = min(res["mem_mb"], 4000)
     for rule in (name for name, stage in STAGES.items() if stage.device):  # the node has no GPU: the rules' own
         prof["set-resources"].setdefault(rule, {})["gpu"] = 0  # gpu=1 would ask SLURM for one
-    # fewer, larger submissions than on a real cluster: each stage's jobs in one (the profile's own groups stay).
-    # Each submission costs a Snakemake start inside the job and the plugin's status polls, whose interval grows
-    # by 10 s after each poll that finds no job finished: 31 small ladder and OOD jobs made the run 3x the local.
-    stages = {"train": ["train", "count_params"], "evaluation": ["evaluate", "ablation", "probes", "gather_prediction"],
-              "ladder": ["plan_cell_ceiling", "plan_ladder_rung", "summarize_ceiling"],
-              "ladder_response": ["ladder_response", "summarize_ladder"],
-              "ood": ["generate_ood_dataset", "evaluate_ood", "summarize_ood"]}
+    # fewer, larger submissions than on a real cluster: each stage's jobs in one (the profile's own groups stay)
+    stages = {"train": ["train", "count_params"], "evaluation": ["evaluate", "ablation", "probes", "gather_prediction"]}
     for group, rules in stages.items():
         prof["groups"].update(dict.fromkeys(rules, group))
         prof["group-components"][group] = 100  # a bound: all of the stage's jobs
