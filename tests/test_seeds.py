@@ -42,7 +42,8 @@ def test_a_second_training_seed_runs_only_its_own_jobs_and_what_pools_the_seeds(
     # beside the original, so the code's paths, which Snakemake records relative to the workdir, read the same
     wd = tmp_path_factory.mktemp("seeds")
     shutil.copytree(quick_workdir, wd, symlinks=True, dirs_exist_ok=True)  # copy2: each file's time kept
-    written = {k: (wd / k).stat().st_mtime_ns for k in outputs(wd)}
+    one = outputs(quick_workdir)  # the one-seed run's files, by name, as the copy holds them
+    written = {k: (wd / k).stat().st_mtime_ns for k in one}
     two = tmp_path_factory.mktemp("profile") / "two_seeds.yaml"
     two.write_text(yaml.safe_dump({"train": {"seeds": [0, 1]}}))
     snakemake(wd, "all", "--configfile", *QUICK_PROFILE, str(two))
@@ -61,7 +62,7 @@ def test_a_second_training_seed_runs_only_its_own_jobs_and_what_pools_the_seeds(
     assert "2 training seeds (0, 1): every bootstrap interval of a learned model or planner resamples the seeds" \
         in claims
     # seed 0's files are the one-seed run's, byte for byte; only what pools the seeds differs
-    one, both = outputs(quick_workdir), outputs(wd)
+    both = outputs(wd)
     same = [k for k in one if not k.startswith(POOLED)]
     assert not [k for k in same if both.get(k) != one[k]], "seed 0's outputs changed with a second seed"
     rerun = [k for k in same if (wd / k).stat().st_mtime_ns != written[k]]

@@ -100,7 +100,7 @@ def plan(cfg: dict, work: Path, candidate: str, method: str, models: Path, episo
 
 
 def ceiling(cfg: dict, work: Path, candidate: str, episodes: int) -> None:
-    from flowmo.plan.cell import cell_episodes, plan_ceiling
+    from flowmo.plan.cell import plan_ceiling
 
     cfg = planner_config(cfg, candidate)
     rows, t_all = [], time.perf_counter()
@@ -108,8 +108,7 @@ def ceiling(cfg: dict, work: Path, candidate: str, episodes: int) -> None:
         for task in cfg["plan"]["tasks"]:
             for flow in cfg["plan"]["flows"]:
                 t0 = time.perf_counter()
-                drawn = cell_episodes(cfg, boat, task, flow, episodes, "validation")
-                res = plan_ceiling(cfg, boat, task, flow, drawn, "validation", log=lambda *a: None)
+                res = plan_ceiling(cfg, boat, task, flow, episodes, "validation", log=lambda *a: None)
                 rows += _rows(candidate, "ceiling", boat, task, [flow], {flow: res}, time.perf_counter() - t0)
     write_csv(work / f"plan-{candidate}-ceiling.csv", COLUMNS, rows)
     print(f"{candidate}/ceiling: {_summary(rows)} ({time.perf_counter() - t_all:.0f} s)", flush=True)

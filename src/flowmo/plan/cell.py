@@ -95,20 +95,20 @@ def run_cell(cfg: dict, method: str, boat: str, task: str, flow: str, model_file
     check_cell(method, boat, task, flow)
     if method not in LOS_METHODS + DIAGNOSTICS:
         return run_learned_cells(cfg, method, boat, task, [flow], model_file, log)[flow]
-    cap = cfg["plan"]["ceiling"]["episodes"] if method == "ceiling" else None
-    instances, params, flows = cell_episodes(cfg, boat, task, flow, None if cap is None else
-                                             min(int(cap), int(cfg["plan"]["episodes"])))
     if method == "ceiling":
         if model_file is not None:
             raise PlanError("the planner's ceiling plans over the true simulator and takes no model file")
-        res = plan_ceiling(cfg, boat, task, flow, (instances, params, flows), log=log)
+        cap = cfg["plan"]["ceiling"]["episodes"]
+        res = plan_ceiling(cfg, boat, task, flow, None if cap is None else min(int(cap), int(cfg["plan"]["episodes"])),
+                           log=log)
     else:
         if model_file is not None:
             raise PlanError(f"{method} is a LOS controller and takes no model file")
+        instances, params, flows = cell_episodes(cfg, boat, task, flow)
         settings = LOSSettings.from_config(cfg["plan"]["los"])
         res = run_los(method, [boat] * len(instances), params, flows, instances, float(cfg["sim"]["dt"]),
                       int(cfg["sim"]["substeps"]), settings)
-    res["instances"] = instances
+        res["instances"] = instances
     _log_result(log, method, boat, task, flow, res)
     return res
 
@@ -118,19 +118,23 @@ def _log_result(log, method, boat, task, flow, res) -> None:
         f"distance {res['final_distance'].mean():.3f} m, mean steps {res['steps'].mean():.1f}")
 
 
-def plan_ceiling(cfg: dict, boat: str, task: str, flow: str, drawn, episodes: str = "grid", log=print) -> dict:
-    """The shared planner over the true simulator on a cell's ``drawn`` episodes (``cell_episodes``' instances,
-    parameters and flows, of the namespace ``episodes``), with the cell's planner generator of that namespace:
-    the ceiling cell's results (``run_cell``), and the same for any planner setting a study gives in ``cfg``."""
+def plan_ceiling(cfg: dict, boat: str, task: str, flow: str, n=None, episodes: str = "grid", log=print) -> dict:
+    """The shared planner over the true simulator on the first ``n`` episodes of the cell (``cell_episodes``
+    of the namespace ``episodes``), with the cell's planner generator of that same namespace: the ceiling
+    cell's results (``run_cell``) with their ``instances``, and the same for any planner setting a study
+    gives in ``cfg``. Drawing both from one namespace here keeps the episodes and the planner's draws
+    paired."""
     from flowmo.plan.oracle import run_oracle_planned
 
-    instances, params, flows = drawn
+    instances, params, flows = cell_episodes(cfg, boat, task, flow, n, episodes)
     settings, replan_every = planner_settings(cfg["plan"]["planner"])
     log(f"ceiling/{boat}/{task}/{flow}: {len(instances)} episodes, planner {settings} over the true simulator, "
         f"replanning every {replan_every} steps")
-    return run_oracle_planned(boat, instances, params, flows, settings, replan_every,
-                              rng_for(cfg["seed"], EPISODES[episodes][1], "ceiling", boat, task, flow),
-                              float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"]))
+    res = run_oracle_planned(boat, instances, params, flows, settings, replan_every,
+                             rng_for(cfg["seed"], EPISODES[episodes][1], "ceiling", boat, task, flow),
+                             float(cfg["sim"]["dt"]), int(cfg["sim"]["substeps"]))
+    res["instances"] = instances
+    return res
 
 
 def run_learned_cells(cfg: dict, method: str, boat: str, task: str, flows, model_file, log=print, n=None,
