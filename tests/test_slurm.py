@@ -110,26 +110,6 @@ def cluster(slurm_tools, tmp_path_factory):
         conf.write_bytes(backup)
 
 
-#: Snakemake as `python -m snakemake` runs it, with one change to the slurm plugin (2.8) that this test's run
-#: needs and a cluster's does not: the plugin lengthens its wait between status checks by 10 s after every check
-#: that finds no job finished (up to 180 s), so on this run's chain of one- and two-minute stages it noticed
-#: each stage's end tens of seconds late. Here the wait stays at the profile's `seconds-between-status-checks`
-#: (2 s, a squeue of a one-node cluster). The submissions, their scripts and the status queries are the plugin's.
-STEADY_STATUS_CHECKS = """\
-import sys
-from snakemake_executor_plugin_slurm import Executor
-backing_off = Executor.check_active_jobs
-async def check_active_jobs(self, active_jobs):
-    async for job in backing_off(self, active_jobs):
-        yield job
-    self.next_seconds_between_status_checks = self.workflow.remote_execution_settings.seconds_between_status_checks
-Executor.check_active_jobs = check_active_jobs
-sys.argv[0] = "snakemake"
-from snakemake.cli import main
-main()
-"""
-
-
 def local_profile(d):
     """profiles/slurm adapted to this cluster: 2 CPUs, no GPUs (the GPU rules at gpu=0), no accounting, and each
     rule at the thread count the local workflow gives it (a training's float sums depend on it, so the outputs
@@ -160,8 +140,6 @@ def test_the_test_profile_runs_on_slurm_with_the_local_runs_outputs(slurm_tools,
     wd = tmp_path / "wd"
     wd.mkdir()
     cmd = snakemake_cmd(wd, "all", "--configfile", *QUICK_PROFILE, "--profile", str(local_profile(d)))
-    assert cmd[1:3] == ["-m", "snakemake"]
-    cmd[1:3] = ["-c", STEADY_STATUS_CHECKS]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-5000:]
     submissions = {p.relative_to(d / "logs").parts[0] for p in (d / "logs").rglob("*.log")}
