@@ -11,27 +11,33 @@ the others wrote there:
   .replay_response``) on the grid's own states: the learned cells' trajectories under ``--cells`` (a default
   run's ``results/plan``, whose cells the reference's models planned), the same states for the baseline and
   every candidate, both boats: ``response-M.csv``.
+- ``keep-baseline --candidate reference --base-plans P``: the baseline's held-out errors and responses (made
+  as a candidate's, with ``--candidate reference``, its models linked as ``<model>-b32-s4000.pt`` under
+  ``$W/reference/models``) and its validation planning (``P/plan-base-M.csv``) copied into ``--baseline``
+  (default ``studies/twin_routes/baseline``, where they are kept with the study).
 - ``report --candidate C``: the rule's two conditions against the baseline and the response (with the paired
   change of the explained share over the same decisions), printed and written to ``report-C.md``. It reads
   the held-out errors (``studies/recipe/select_recipe.py predict``, its ``predict.csv`` and per-window
   ``pos20-*.npz`` under ``<candidate>/select``) and the validation planning (``studies/twin_routes/
-  plan_candidates.py plan --candidate base``, ``plan-base-M.csv``: the baseline's under ``--base-plans``, the
-  candidate's under ``--work/C``).
+  plan_candidates.py plan --candidate base``, ``plan-base-M.csv`` under ``--work/C``), and the baseline's
+  from ``--baseline``.
 
-    W=/tmp/cand; C=planner_commands; D=studies/twin_routes/data_candidates.py
+    W=/tmp/cand; C=mode_shares; D=studies/twin_routes/data_candidates.py
     .venv/bin/python $D --work $W data --candidate $C
     for m in rssm flowmo tdmpc2 lewm; do .venv/bin/python studies/recipe/train_recipes.py --model $m \\
-        --profile studies/twin_routes/candidates/$C.yaml --batch 32 --steps 4000 --every 4000 \\
+        --profile studies/twin_routes/candidates/$C.yaml --batch 32 --steps 4000 --every 4000 --threads 1 \\
         --data $W/$C/data --out $W/$C/models; done       # two at a time on 2 cores
     for m in flowmo lewm rssm tdmpc2; do ln -sf $m-b32-s4000.pt $W/$C/models/$m.pt; done
     .venv/bin/python studies/twin_routes/plan_candidates.py --work $W/$C --models $W/$C/models plan \\
         --candidate base --method flowmo                  # and the other three
     .venv/bin/python studies/recipe/select_recipe.py --work $W/$C/select predict $W/$C/models/*-b32-s4000.pt
     .venv/bin/python $D --work $W --cells results/plan response --candidate $C --method flowmo   # and the others
-    .venv/bin/python $D --work $W --base-plans /tmp/routes report --candidate $C
+    .venv/bin/python $D --work $W report --candidate $C
 
-The baseline's held-out errors and responses are made the same way with ``--candidate reference`` (its models
-linked as ``<model>-b32-s4000.pt`` under ``$W/reference/models``).
+``--cells`` needs the grid's learned cells planned by the reference's models: ``snakemake --cores 2
+--configfile config/config.yaml config/from-reference.yaml`` with the targets
+``results/plan/ladder/response/<model>/<boat>.response.csv`` (45 jobs, the learned cells and the workflow's
+own responses of the reference's models, which equal the baseline's byte for byte).
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ from studies.twin_routes.plan_candidates import ROUTES, rate_text, read, success
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 BASELINE = "reference"  # the reference's own models, trained on the default's data
+STORED = HERE / "baseline"  # the baseline's measurements as the report reads them (``keep-baseline``)
 PREDICT_COLUMNS = ("model", "pos1", "pos20", "pos20_lo", "pos20_hi", "pos60", "heading1")
 
 
@@ -107,8 +114,31 @@ def _plans(folder: Path, method: str) -> list[dict]:
     return sorted(rows, key=lambda r: (r["boat"], r["task"], r["flow"], int(r["episode"])))
 
 
-def _predict(work: Path, candidate: str) -> dict:
-    path = work / candidate / "select" / "predict.csv"
+def baseline_files(cfg: dict) -> list[str]:
+    """What ``report`` reads of the baseline, relative to its folder: its held-out errors (``select/``), its
+    responses and its validation planning."""
+    return ["select/predict.csv", *(f"select/pos20-{snapshot(cfg, m)}.npz" for m in MODELS),
+            *(f"response-{m}.csv" for m in MODELS), *(f"plan-base-{m}.csv" for m in MODELS)]
+
+
+def keep_baseline(cfg: dict, work: Path, base_plans: Path, baseline: Path) -> None:
+    """The baseline's held-out errors and responses (``--work/reference``) and its validation planning
+    (``--base-plans``) copied into ``baseline``, the folder ``report`` reads, so that a later candidate needs
+    only its own four trainings and measurements."""
+    from flowmo.io import atomic_write_bytes
+
+    names = baseline_files(cfg)
+    sources = [(base_plans if f.startswith("plan-") else work / BASELINE) / f for f in names]
+    missing = [str(s) for s in sources if not s.is_file()]
+    if missing:
+        raise SystemExit("keep-baseline: missing " + ", ".join(missing))
+    for name, source in zip(names, sources):
+        (baseline / name).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(baseline / name, source.read_bytes())
+
+
+def _predict(folder: Path) -> dict:
+    path = folder / "select" / "predict.csv"
     if not path.exists():
         raise SystemExit(f"{path}: missing (select_recipe.py --work {path.parent} predict ...)")
     return {r["model"]: r for r in read_rows(path, PREDICT_COLUMNS)}
@@ -126,14 +156,14 @@ def paired_difference(a: np.ndarray, b: np.ndarray, episodes: np.ndarray, n_boot
     return (float(a.mean() - b.mean()), *percentile_interval(diff))
 
 
-def _responses(cfg: dict, work: Path, candidate: str) -> dict:
+def _responses(cfg: dict, folder: Path) -> dict:
     from flowmo.plan.ladder import RESPONSE_COLUMNS, response_horizons, response_stats
 
     horizons = response_horizons(int(cfg["plan"]["planner"]["horizon"]))
     K, n_boot, seed = int(cfg["plan"]["planner"]["candidates"]), int(cfg["eval"]["bootstrap"]), int(cfg["seed"])
     out = {}
     for m in MODELS:
-        path = work / candidate / f"response-{m}.csv"
+        path = folder / f"response-{m}.csv"
         if not path.exists():
             continue
         rows = read_rows(path, RESPONSE_COLUMNS)
@@ -166,8 +196,14 @@ def paired_explained(ref: list[dict], cand: list[dict], h: int, n_boot: int, see
     return (float(change(per.sum(axis=0))), *percentile_interval(change(draws @ per)))
 
 
-def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
+def report(cfg: dict, work: Path, candidate: str, baseline: Path = STORED) -> str:
+    """The rule's two conditions and the response, ``candidate`` (under ``work``) against the baseline's
+    measurements (``baseline``: ``keep-baseline``'s folder)."""
     from flowmo.stats import mcnemar
+
+    if candidate == BASELINE:
+        raise SystemExit(f"report compares a candidate with the baseline; {BASELINE} is the baseline")
+    folders = {BASELINE: baseline, candidate: work / candidate}
 
     n_boot, seed = int(cfg["eval"]["bootstrap"]), int(cfg["seed"])
     lines = [f"# The data candidate {candidate} against the reference's models (PROTOCOL 25's rule)", "",
@@ -175,7 +211,7 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
              "default's recipe.", "", "## 1. Held-out error on the validation split (the default's)", "",
              "| model | pos@1 | pos@20 [95 %] | pos@60 | heading@1 | pos@20 change [95 %, paired] | worse beyond "
              "the interval |", "|---" * 7 + "|"]
-    ref, cand = _predict(work, BASELINE), _predict(work, candidate)
+    ref, cand = _predict(baseline), _predict(work / candidate)
     cond1 = True
     for m in MODELS:
         for who, table in ((BASELINE, ref), (candidate, cand)):
@@ -183,7 +219,7 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
             lines.append(f"| {m} ({who}) | {float(r['pos1']):.3f} | {float(r['pos20']):.3f} "
                          f"[{float(r['pos20_lo']):.3f}, {float(r['pos20_hi']):.3f}] | {float(r['pos60']):.3f} | "
                          f"{float(r['heading1']):.3f} |" + (" | |" if who == BASELINE else ""))
-        a, b = (np.load(work / who / "select" / f"pos20-{snapshot(cfg, m)}.npz") for who in (candidate, BASELINE))
+        a, b = (np.load(folders[who] / "select" / f"pos20-{snapshot(cfg, m)}.npz") for who in (candidate, BASELINE))
         if not np.array_equal(a["episode"], b["episode"]):
             raise SystemExit(f"{m}: the candidate's and the baseline's held-out windows differ")
         d = paired_difference(a["pos20"], b["pos20"], a["episode"], n_boot, seed, ("data-candidate", m))
@@ -192,7 +228,7 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
         lines[-1] += f" {d[0]:+.3f} [{d[1]:+.3f}, {d[2]:+.3f}] | {'yes' if worse else 'no'} |"
     lines += ["", "## 2. Validation planning, pooled over the four learned methods (exact McNemar, paired)", "",
               "| boat | reference | candidate | won / lost | p | routes (twin) |", "|---" * 6 + "|"]
-    base = {m: _plans(base_plans, m) for m in MODELS}
+    base = {m: _plans(baseline, m) for m in MODELS}
     runs = {m: _plans(work / candidate, m) for m in MODELS}
     for m in MODELS:
         if [(r["boat"], r["task"], r["flow"], r["episode"]) for r in base[m]] != \
@@ -216,7 +252,7 @@ def report(cfg: dict, work: Path, candidate: str, base_plans: Path) -> str:
         p = mcnemar(successes(runs[m], "twin"), successes(base[m], "twin"))["p"]
         lines.append(f"| {m} | {successes(base[m], 'twin').sum()}{per[0]} | {successes(runs[m], 'twin').sum()}{per[1]} "
                      f"| {p:.3f} | {successes(base[m], 'triangle').sum()} | {successes(runs[m], 'triangle').sum()} |")
-    resp_ref, resp_cand = _responses(cfg, work, BASELINE), _responses(cfg, work, candidate)
+    resp_ref, resp_cand = _responses(cfg, baseline), _responses(cfg, work / candidate)
     lines += ["", "## 3. The differential response on the grid's own states (the reference's learned cells)", "",
               "| model | boat | h | gain: reference / candidate | explained share | explained share change "
               "[95 %, paired] | rank correlation |", "|---" * 7 + "|"]
@@ -252,19 +288,24 @@ def main():
     ap.add_argument("--method", choices=MODELS)
     ap.add_argument("--cells", type=Path, default=ROOT / "results" / "plan",
                     help="a default run's plan folder, whose learned cells' trajectories are replayed")
-    ap.add_argument("--base-plans", type=Path, help="plan_candidates.py's folder holding the baseline's "
-                    "plan-base-<method>.csv")
+    ap.add_argument("--base-plans", type=Path, help="keep-baseline: plan_candidates.py's folder holding the "
+                    "baseline's plan-base-<method>.csv")
+    ap.add_argument("--baseline", type=Path, default=STORED, help="the baseline's measurements: report reads "
+                    "them, keep-baseline writes them (default: the stored baseline, %(default)s)")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("step", choices=("data", "response", "report"))
+    ap.add_argument("step", choices=("data", "response", "keep-baseline", "report"))
     args = ap.parse_args()
     if args.step == "data":
         data(args.profile, args.work, args.candidate)
         return
     cfg = load_profiles(args.profile)
+    if args.step == "keep-baseline":
+        if args.base_plans is None or args.candidate != BASELINE:
+            raise SystemExit(f"keep-baseline needs --candidate {BASELINE} and --base-plans")
+        keep_baseline(cfg, args.work, args.base_plans, args.baseline)
+        return
     if args.step == "report":
-        if args.base_plans is None:
-            raise SystemExit("report needs --base-plans")
-        print(report(cfg, args.work, args.candidate, args.base_plans), end="")
+        print(report(cfg, args.work, args.candidate, args.baseline), end="")
         return
     import torch
 
