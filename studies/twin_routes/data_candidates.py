@@ -37,12 +37,15 @@ the others wrote there:
 ``--cells`` needs the grid's learned cells planned by the reference's models: ``snakemake --cores 2
 --configfile config/config.yaml config/from-reference.yaml`` with the targets
 ``results/plan/ladder/response/<model>/<boat>.response.csv`` (45 jobs, the learned cells and the workflow's
-own responses of the reference's models, which equal the baseline's byte for byte).
+own responses of the reference's models, which equal the baseline's row for row). The kept baseline records
+its models' sha256 (``models.json``); ``report`` refuses it once the reference's models are others.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import sys
 from pathlib import Path
 
@@ -125,7 +128,7 @@ def keep_baseline(cfg: dict, work: Path, base_plans: Path, baseline: Path) -> No
     """The baseline's held-out errors and responses (``--work/reference``) and its validation planning
     (``--base-plans``) copied into ``baseline``, the folder ``report`` reads, so that a later candidate needs
     only its own four trainings and measurements."""
-    from flowmo.io import atomic_write_bytes
+    from flowmo.io import atomic_write_bytes, atomic_write_text
 
     names = baseline_files(cfg)
     sources = [(base_plans if f.startswith("plan-") else work / BASELINE) / f for f in names]
@@ -135,6 +138,24 @@ def keep_baseline(cfg: dict, work: Path, base_plans: Path, baseline: Path) -> No
     for name, source in zip(names, sources):
         (baseline / name).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(baseline / name, source.read_bytes())
+    atomic_write_text(baseline / "models.json", json.dumps(_model_hashes(cfg, work), indent=1) + "\n")
+
+
+def _model_hashes(cfg: dict, work: Path) -> dict:
+    """The sha256 of each of the baseline's model files: what its kept measurements were made from."""
+    return {m: hashlib.sha256(model_file(cfg, work, BASELINE, m).read_bytes()).hexdigest() for m in MODELS}
+
+
+def check_baseline(cfg: dict, work: Path, baseline: Path) -> None:
+    """Refuse a kept baseline whose models are no longer the reference's (a rebuilt reference)."""
+    path = baseline / "models.json"
+    if not path.is_file():
+        raise SystemExit(f"{path}: missing; the baseline's folder is made by keep-baseline")
+    kept, now = json.loads(path.read_text()), _model_hashes(cfg, work)
+    stale = [m for m in MODELS if kept.get(m) != now[m]]
+    if stale:
+        raise SystemExit(f"{baseline}: measured with other models than today's reference ({', '.join(stale)}); "
+                         "remake it (keep-baseline)")
 
 
 def _predict(folder: Path) -> dict:
@@ -203,6 +224,7 @@ def report(cfg: dict, work: Path, candidate: str, baseline: Path = STORED) -> st
 
     if candidate == BASELINE:
         raise SystemExit(f"report compares a candidate with the baseline; {BASELINE} is the baseline")
+    check_baseline(cfg, work, baseline)
     folders = {BASELINE: baseline, candidate: work / candidate}
 
     n_boot, seed = int(cfg["eval"]["bootstrap"]), int(cfg["seed"])
