@@ -34,10 +34,11 @@ the others wrote there:
     .venv/bin/python $D --work $W --cells results/plan response --candidate $C --method flowmo   # and the others
     .venv/bin/python $D --work $W report --candidate $C
 
-``--cells`` needs the grid's learned cells planned by the reference's models: ``snakemake --cores 2
---configfile config/config.yaml config/from-reference.yaml`` with the targets
-``results/plan/ladder/response/<model>/<boat>.response.csv`` (45 jobs, the learned cells and the workflow's
-own responses of the reference's models, which equal the baseline's row for row). The kept baseline records
+``--cells`` needs the grid's learned cells planned by the reference's models, made with the workflow's own
+responses of them (which equal the baseline's row for row) by ``.venv/bin/snakemake
+results/plan/ladder/response/{model}/twin.response.csv results/plan/ladder/response/{model}/triangle.response.csv
+--cores 2 --configfile config/config.yaml config/from-reference.yaml`` with the four models' targets in one
+command (45 jobs). The kept baseline records
 its models' sha256 (``models.json``); ``report`` refuses it once the reference's models are others.
 """
 
