@@ -45,7 +45,6 @@ its models' sha256 (``models.json``); ``report`` refuses it once the reference's
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 from pathlib import Path
@@ -144,7 +143,9 @@ def keep_baseline(cfg: dict, work: Path, base_plans: Path, baseline: Path) -> No
 
 def _model_hashes(cfg: dict, work: Path) -> dict:
     """The sha256 of each of the baseline's model files: what its kept measurements were made from."""
-    return {m: hashlib.sha256(model_file(cfg, work, BASELINE, m).read_bytes()).hexdigest() for m in MODELS}
+    from flowmo.manifest import sha256_file
+
+    return {m: sha256_file(model_file(cfg, work, BASELINE, m)) for m in MODELS}
 
 
 def check_baseline(cfg: dict, work: Path, baseline: Path) -> None:
